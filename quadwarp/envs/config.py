@@ -192,6 +192,9 @@ class LocomotionEnvConfig:
     """Actions are clipped to [-clip, clip] (the action spec's bounds)."""
     action_scale: float = 0.25
     """rad per unit action: joint target = default + action_scale * action (+ motor offset)."""
+    cuda_graph: bool = True
+    """On GPUs, replay the step's torch bookkeeping (action latency, state, rewards, terminations, observations)
+    from CUDA graphs instead of launching its few hundred small ops one by one (``quadwarp.envs.graphs``)."""
     sim: SimConfig = field(default_factory=SimConfig)
     commands: CommandsConfig = field(default_factory=CommandsConfig)
     rewards: RewardsConfig = field(default_factory=RewardsConfig)

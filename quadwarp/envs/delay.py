@@ -8,7 +8,8 @@ import torch
 class DelayBuffer:
     """The last ``history`` values of a (N, *shape) signal; ``get(lag)`` returns each world's value from ``lag`` pushes ago.
 
-    Preallocated once; ``push`` writes one slot in place. ``lag`` 0 is the value just pushed.
+    Preallocated once; ``push`` writes one slot in place. ``lag`` 0 is the value just pushed. The newest slot's index
+    lives on the device, so ``push`` and ``get`` can be replayed from a CUDA graph.
     """
 
     def __init__(self, history: int, num_envs: int, shape: tuple[int, ...], device=None, dtype=torch.float32):
@@ -17,15 +18,16 @@ class DelayBuffer:
         self.history = int(history)
         self.buf = torch.zeros((self.history, num_envs, *shape), device=device, dtype=dtype)
         """Stored values, slot ``head`` the newest. Shape: (history, N, *shape)."""
-        self.head = 0
+        self.head = torch.zeros(1, dtype=torch.long, device=device)
+        """Slot of the newest value. Shape: (1,)."""
         self._rows = torch.arange(num_envs, device=device)
         self.out = torch.zeros((num_envs, *shape), device=device, dtype=dtype)
         """Output of the last ``get``. Shape: (N, *shape)."""
 
     def push(self, x: torch.Tensor) -> None:
         """Store ``x`` (N, *shape) as the newest value."""
-        self.head = (self.head + 1) % self.history
-        self.buf[self.head].copy_(x)
+        self.head.add_(1).remainder_(self.history)
+        self.buf.index_copy_(0, self.head, x.unsqueeze(0))
 
     def fill(self, mask: torch.Tensor, x: torch.Tensor) -> None:
         """Overwrite the whole history of the worlds in ``mask`` (N,) bool with their rows of ``x`` (after a reset)."""

@@ -6,6 +6,10 @@ functions of ``rewards``) -> 3-layer map (``MultiLayerMap`` kernel) -> map laten
 (pure functions of ``observations``). TorchRL convention: ``_step`` never resets; the collector calls
 ``_reset`` with a ``"_reset"`` mask for done worlds. The exception is a world whose state went non-finite:
 it is reset inside ``_step`` (reported as truncated, counted in ``extras["nan_resets"]``) so no NaN leaves.
+
+On GPUs the torch work between the Warp launches runs as four CUDA graphs (``graphs.Captured``: actions -> targets,
+finiteness check, state update, commands + terminations + rewards, map latency + observations); the only host sync
+of a step reads the finiteness check's count. Random draws (command resampling) and resets stay eager.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from ..terrain.scene import Scene
 from . import observations as obs
 from .config import LocomotionEnvConfig
 from .delay import DelayBuffer, substep_action_lag
+from .graphs import Captured
 from .rewards import REWARDS
 
 SHAPE_GROUPS = {"trunk": ("base",), "hip": ("FL_hip", "FR_hip", "RL_hip", "RR_hip")}
@@ -36,7 +41,8 @@ class LocomotionEnv(EnvBase):
     relative to the base [m]; reward (N, 1); done / terminated / truncated (N, 1).
 
     ``extras`` holds episode statistics of the worlds reset last: ``episode`` {"rew_<term>": mean sum per second},
-    ``terrain_level`` (mean row), ``nan_resets`` (total worlds reset for non-finite state).
+    ``terrain_level`` (mean row), ``nan_resets`` (total worlds reset for non-finite state); they are kept on the
+    device and read (one host sync) only when ``extras`` is.
 
     Scripted evaluation (``quadwarp.eval.skills``): ``spawn_poses`` (N, 3) of world (x, y, yaw) puts world ``i`` at
     ``spawn_poses[i]`` on every reset (z from the ground under the footprint; no curriculum, no jitter, no random
@@ -122,7 +128,8 @@ class LocomotionEnv(EnvBase):
         """Per reward term, the episode's sum so far (rows of one (terms, N) tensor). Shape: (N,)."""
         self._active_rewards = [(REWARDS[k], t.params, t.weight * self.step_dt, self.episode_sums[k])
                                 for k, t in self.reward_terms.items() if t.weight != 0.0]
-        self.extras: dict = {"episode": {}, "terrain_level": 0.0, "nan_resets": 0}
+        self._last_episode_stats = z(1 + len(self.reward_terms))
+        """Count of the episodes ended at the last reset that ended any, then their mean reward sums per term."""
         self.nan_resets = 0
         self.timer = StageTimer()
         """Stage timer of ``_step`` / ``_reset`` (physics, maps, observations_rewards); disabled (free) unless a
@@ -183,10 +190,24 @@ class LocomotionEnv(EnvBase):
             self._tile_origins = torch.as_tensor(pts, **f32).view(1, -1, 3)
             self.terrain_col = torch.arange(n, device=dev) % self._tile_origins.shape[1]
 
-        # preallocated outputs
+        # preallocated step buffers (static storage, as the CUDA graphs need) and outputs
+        self._action_in = z(n, nj)
+        self._finite = torch.ones(n, dtype=torch.bool, device=dev)
+        self._bad = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._due = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._feet_filt = torch.zeros(n, 4, dtype=torch.bool, device=dev)
+        self._cmd_draws = z(4, n)
+        """Uniform draws of the last command resampling: vx, vy, yaw rate, heading. Shape: (4, N)."""
         self._policy = z(n, 45)
         self._critic = z(n, 48)
         self._map_obs = z(n, *self.map.shape[1:])
+        graph = cfg.cuda_graph
+        self._g_actions = Captured(self._apply_actions, dev, graph, name="actions")
+        self._g_check = Captured(self._check_finite, dev, graph, name="finite check")
+        self._g_state = Captured(self._update_state, dev, graph, name="state")
+        self._g_rewards = Captured(self._terminations_rewards, dev, graph, name="rewards")
+        self._g_observe = Captured(self._push_map_observe, dev, graph and self.perceived_map is None,
+                                   name="observations")
         self._make_specs()
         self._reset_all()
 
@@ -210,6 +231,15 @@ class LocomotionEnv(EnvBase):
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
             self.rng.manual_seed(int(seed))
+
+    @property
+    def extras(self) -> dict:
+        """``episode`` {"rew_<term>": mean sum per second of the episodes ended at the last reset that ended any},
+        ``terrain_level`` (mean curriculum row), ``nan_resets`` (worlds reset for non-finite state so far)."""
+        vals = torch.cat([self._last_episode_stats, self.terrain_level.float().mean().reshape(1)]).tolist()
+        episode = {} if vals[0] == 0 else {f"rew_{name}": v / self.cfg.terminations.episode_length_s
+                                            for name, v in zip(self.episode_sums, vals[1:-1])}
+        return {"episode": episode, "terrain_level": vals[-1], "nan_resets": self.nan_resets}
 
     # ------------------------------------------------------------------------------------------------- helpers
     def _uniform(self, n: int, rng: tuple[float, float], *shape: int) -> torch.Tensor:
@@ -247,24 +277,30 @@ class LocomotionEnv(EnvBase):
     def _resample_every(self) -> int:
         return max(1, int(round(self.cfg.commands.resampling_time_s / self.step_dt)))
 
-    def _update_commands(self, mask: torch.Tensor | None = None, any_set: bool | None = None) -> None:
-        """Resample the commands of ``mask`` (None: those due), then derive direction-aware yaw rates.
-        ``any_set``: whether ``mask`` has a world set, when the caller knows (saves a host-device sync)."""
-        c = self.cfg.commands
-        n = self.num_envs
-        if mask is None:
-            mask = (self.episode_length % self._resample_every()) == 0
+    def _update_commands(self, mask: torch.Tensor) -> None:
+        """Resample the commands of the worlds in ``mask`` (unless ``commands_override``), then derive
+        direction-aware yaw rates."""
         if self.commands_override:
-            mask, any_set = torch.zeros_like(mask), False
-        if any_set is None:
-            any_set = bool(mask.any())
-        if any_set:
-            new = torch.stack([self._uniform(n, c.lin_vel_x), self._uniform(n, c.lin_vel_y),
-                               self._uniform(n, c.ang_vel_z)], dim=1)
-            small = torch.norm(new[:, :2], dim=1) < c.min_lin_vel
-            new[:, :2] *= (~small).float()[:, None]
-            self.commands.copy_(torch.where(mask[:, None], new, self.commands))
-            self.heading_target.copy_(torch.where(mask, self._uniform(n, c.heading), self.heading_target))
+            mask = torch.zeros_like(mask)
+        else:
+            self._draw_commands()
+        self._apply_commands(mask)
+
+    def _draw_commands(self) -> None:
+        """Fresh uniform draws for every world into ``_cmd_draws`` (eager: it uses the env's generator)."""
+        c = self.cfg.commands
+        for row, (lo, hi) in zip(self._cmd_draws, (c.lin_vel_x, c.lin_vel_y, c.ang_vel_z, c.heading)):
+            row.uniform_(float(lo), float(hi), generator=self.rng)
+
+    def _apply_commands(self, mask: torch.Tensor) -> None:
+        """Worlds in ``mask`` take the last draws as their commands (|v_xy| below ``min_lin_vel`` -> 0) and heading
+        target; then every world's direction-aware yaw rate follows its heading error. No host sync."""
+        c = self.cfg.commands
+        new = self._cmd_draws[:3].t()
+        small = torch.norm(new[:, :2], dim=1) < c.min_lin_vel
+        new = torch.cat([new[:, :2] * (~small).float()[:, None], new[:, 2:]], dim=1)
+        self.commands.copy_(torch.where(mask[:, None], new, self.commands))
+        self.heading_target.copy_(torch.where(mask, self._cmd_draws[3], self.heading_target))
         if self.direction_aware:
             self.heading_error.copy_(obs.wrap_angle(self.base_yaw - self.heading_target))
             lo, hi = c.ang_vel_z
@@ -286,33 +322,49 @@ class LocomotionEnv(EnvBase):
         if yaw_rate is not None and not self.direction_aware:
             self.commands[:, 2] = torch.as_tensor(yaw_rate, **f32).expand(n)
         if self.direction_aware:
-            self._update_commands(torch.zeros(n, dtype=torch.bool, device=self.device))
+            self._apply_commands(torch.zeros(n, dtype=torch.bool, device=self.device))
+
+    def _observations(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Policy (N, 45), critic (N, 48) and map (N, L, nx, ny) observations, as new tensors."""
+        policy = torch.cat([f(self) for f in obs.POLICY_TERMS], dim=-1)
+        return policy, torch.cat([policy, self.base_lin_vel], dim=-1), obs.height_map(self)
+
+    def _observation_td(self, policy: torch.Tensor, critic: torch.Tensor, map_obs: torch.Tensor) -> TensorDict:
+        # tensors of their own (TorchRL keeps the returned ones across steps); the attributes point at the latest
+        self._policy, self._critic, self._map_obs = policy, critic, map_obs
+        return TensorDict({"policy": policy, "critic": critic, "map": map_obs}, batch_size=self.batch_size,
+                          device=self.device)
 
     def _compute_observations(self) -> TensorDict:
-        # fresh tensors each call (TorchRL keeps the returned ones across steps); the attributes point at the latest
-        self._policy = torch.cat([f(self) for f in obs.POLICY_TERMS], dim=-1)
-        self._critic = torch.cat([self._policy, self.base_lin_vel], dim=-1)
-        self._map_obs = obs.height_map(self)
-        return TensorDict({"policy": self._policy, "critic": self._critic, "map": self._map_obs},
-                          batch_size=self.batch_size, device=self.device)
+        return self._observation_td(*self._observations())
+
+    def _compute_map(self, fresh: torch.Tensor | None = None, advance: bool = True) -> torch.Tensor:
+        """This step's map at the current poses (the ground truth, or what LiDAR + compressor make of it)."""
+        self.map(self.sim.base_poses_xy_yaw())
+        if self.perceived_map is not None:  # what the robot's LiDAR + compressor see instead of the ground truth
+            return self.perceived_map.update(self.base_pos_w, self.base_quat_w, fresh, advance=advance)
+        return self._map_now
 
     def _update_map(self, fresh: torch.Tensor | None = None, push: bool = True) -> None:
         """Compute the maps at the current poses, push them into the latency ring (worlds in ``fresh`` get their whole
         history overwritten, as after a reset) and read each world's delayed map into ``map_delayed``."""
-        self.map(self.sim.base_poses_xy_yaw())
-        now = self._map_now
-        if self.perceived_map is not None:  # what the robot's LiDAR + compressor see instead of the ground truth
-            now = self.perceived_map.update(self.base_pos_w, self.base_quat_w, fresh, advance=push)
+        now = self._compute_map(fresh, advance=push)
         if push:
             self.map_buffer.push(now)
         if fresh is not None:  # a masked write: nothing changes for an empty mask
             self.map_buffer.fill(fresh, now)
         self.map_buffer.get(self.map_latency_steps)
 
+    def _push_map_observe(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The ground-truth map computed last into the latency ring, then the observations (graph-safe)."""
+        self.map_buffer.push(self._map_now)
+        self.map_buffer.get(self.map_latency_steps)
+        return self._observations()
+
     # ------------------------------------------------------------------------------------------------- reset
-    def _update_curriculum(self, done: torch.Tensor, any_done: bool) -> None:
-        """Move the worlds in ``done`` (ending an episode; ``any_done``: whether there is one) up or down a row."""
-        if not (self.tiles and self.cfg.curriculum.enabled) or not any_done:
+    def _update_curriculum(self, done: torch.Tensor) -> None:
+        """Move the worlds in ``done`` (ending an episode) up or down a row (masked: no host sync)."""
+        if not (self.tiles and self.cfg.curriculum.enabled):
             return
         dist = torch.norm(self.base_pos_w[:, :2] - self.spawn_xy, dim=1)
         up = dist > 0.5 * self.tiles["tile_size_m"]
@@ -326,22 +378,17 @@ class LocomotionEnv(EnvBase):
     def _reset_worlds(self, mask: torch.Tensor) -> None:
         """Reset the worlds in ``mask`` (N,) bool: curriculum, spawn, latencies, offsets, buffers, commands."""
         n, dr, dec = self.num_envs, self.cfg.domain_rand, self.cfg.sim.decimation
-        # one host-device sync: how many episodes end, and the mean reward sums of the ending ones
+        # statistics of the ending episodes stay on the device (``extras`` reads them): no host sync here
         ended = mask & (self.episode_length > 0)
         k = ended.float().sum()
-        stats = torch.stack([k] + [(s * ended).sum() / k for s in self.episode_sums.values()]).tolist()
-        any_ended = stats[0] > 0
-        self._update_curriculum(ended, any_ended)
+        stats = torch.stack([k] + [(s * ended).sum() / k for s in self.episode_sums.values()])
+        self._last_episode_stats.copy_(torch.where(k > 0, stats, self._last_episode_stats))
+        self._update_curriculum(ended)
         if not (self.tiles and self.cfg.curriculum.enabled):
             self.terrain_level.copy_(torch.where(
                 mask, torch.randint(0, self._tile_origins.shape[0], (n,), device=self.device, generator=self.rng),
                 self.terrain_level))
-        # episode statistics of the ending episodes
-        if any_ended:
-            self.extras["episode"] = {f"rew_{name}": v / self.cfg.terminations.episode_length_s
-                                      for name, v in zip(self.episode_sums, stats[1:])}
         self._episode_sums_t.masked_fill_(mask[None], 0.0)
-        self.extras["terrain_level"] = float(self.terrain_level.float().mean())
 
         origin = self._tile_origins[self.terrain_level, self.terrain_col]
         jit = self.cfg.curriculum.spawn_jitter_m
@@ -380,7 +427,7 @@ class LocomotionEnv(EnvBase):
         self.feet_first_contact.masked_fill_(mask[:, None], False)
         self.episode_length.masked_fill_(mask, 0)
         self._refresh_state()
-        self._update_commands(mask, any_set=True)  # callers reset at least one world
+        self._update_commands(mask)
 
     def _reset_all(self) -> None:
         mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
@@ -393,9 +440,9 @@ class LocomotionEnv(EnvBase):
                 mask = tensordict.get("_reset").reshape(self.num_envs).to(torch.bool)
             else:
                 mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
-            if bool(mask.any()):
-                self._reset_worlds(mask)
-                self._update_map(fresh=mask, push=False)  # the other worlds' map history is left as it was
+            # the collector calls with a done world in the mask; an empty mask changes nothing (masked writes)
+            self._reset_worlds(mask)
+            self._update_map(fresh=mask, push=False)  # the other worlds' map history is left as it was
             td = self._compute_observations()
             for key in ("terminated", "truncated", "done"):
                 td.set(key, torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device))
@@ -403,82 +450,111 @@ class LocomotionEnv(EnvBase):
 
     # ------------------------------------------------------------------------------------------------- step
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        cfg, sim = self.cfg, self.sim
         with self.timer.stage("physics"):
-            action = tensordict.get("action")
-            self.prev_actions.copy_(self.actions)
-            torch.clamp(action, -cfg.clip_actions, cfg.clip_actions, out=self.actions)
-            self.action_buffer.push(self.actions)
-            for j in range(cfg.sim.decimation):
-                delayed = self.action_buffer.get(self.action_lag[:, j])
-                torch.add(self.default_joint_pos + self.motor_offset, delayed, alpha=cfg.action_scale,
-                          out=sim.substep_targets[j])
-            self.last_joint_vel.copy_(self.joint_vel)
-            sim.step()
+            self._action_in.copy_(tensordict.get("action"))
+            self._g_actions()
+            self.sim.step()
 
         with self.timer.stage("observations_rewards"):
-            # non-finite worlds: reset now, report as truncated
-            finite = (torch.isfinite(sim.body_q[:, 0]).all(1) & torch.isfinite(sim.body_qd[:, 0]).all(1)
-                      & torch.isfinite(self.joint_pos).all(1) & torch.isfinite(self.joint_vel).all(1))
-            bad = ~finite
-            # one host-device sync per step: the number of non-finite worlds and whether commands are due
-            # (the episode lengths after this step, a NaN reset counted as a fresh episode)
-            length = torch.where(bad, 0, self.episode_length) + 1
-            due = (length % self._resample_every()) == 0
-            code = int(bad.sum() * 2 + due.any())
+            # the one host-device sync of a step: how many worlds went non-finite, and whether commands are due
+            code = int(self._g_check())
             n_bad, any_due = code >> 1, bool(code & 1)
-            if n_bad:
+            if n_bad:  # reset now, report as truncated
                 self.nan_resets += n_bad
-                self._reset_worlds(bad)
-            self.extras["nan_resets"] = self.nan_resets
-
-            self.episode_length += 1
-            self._refresh_state()
-            self.joint_acc.copy_((self.joint_vel - self.last_joint_vel) / self.step_dt)
-            target = sim.substep_targets[-1]
-            kp = (sim.spec.kp * self.kp_scale)[:, None]
-            kd = (sim.spec.kd * self.kp_scale)[:, None]
-            self.torques.copy_(torch.clamp(kp * (target - self.joint_pos) - kd * self.joint_vel,
-                                           -self.torque_limit, self.torque_limit))
-            contact = self.contact_force_norm[:, self.feet_idx] > 1.0
-            filt = contact | self.feet_contact_prev
-            self.feet_first_contact.copy_((self.feet_air_time > 0) & filt)
-            self.feet_air_time += self.step_dt
-            self.feet_contact_prev.copy_(contact)
-            self.commanded_distance += torch.norm(self.commands[:, :2], dim=1) * self.step_dt
-            self._update_commands(due, any_set=any_due)
-
-            # terminations
-            t = cfg.terminations
-            contact_term = (self.contact_force_norm[:, self._term_contact_idx] > t.contact_threshold_n).any(1)
-            fall = (self.projected_gravity[:, 2] > t.max_gravity_z) | (self.base_height < t.min_base_height_m)
-            x0, y0, x1, y1 = self._hf_extent
-            m = t.terrain_margin_m
-            p = self.base_pos_w
-            out = (p[:, 0] < x0 + m) | (p[:, 0] > x1 - m) | (p[:, 1] < y0 + m) | (p[:, 1] > y1 - m)
-            self.terminated.copy_((contact_term | fall) & finite)
-            self.truncated.copy_((self.episode_length >= self.max_episode_length) | out | bad)
-
-            # rewards
-            reward = torch.zeros_like(self.reward_buf)  # a fresh tensor: returned without a clone
-            for fn, params, scale, ep_sum in self._active_rewards:
-                r = torch.mul(fn(self, **params), scale)
-                r.nan_to_num_(nan=0.0, posinf=0.0, neginf=0.0)  # r is ours (the term's output is left as it was)
-                reward += r
-                ep_sum += r
-            reward.masked_fill_(bad, 0.0)
-            self.reward_buf = reward
-            self.feet_air_time.masked_fill_(filt, 0.0)  # air times are >= 0: the same as * (~filt)
+                self._reset_worlds(self._bad)
+            self._g_state()
+            if self.commands_override:
+                self._due.zero_()
+            elif any_due:
+                self._draw_commands()
+            reward = self._g_rewards()
 
         with self.timer.stage("maps"):
-            self._update_map(fresh=bad if n_bad else None)
+            if n_bad or self.perceived_map is not None:
+                self._update_map(fresh=self._bad if n_bad else None)
+                observed = self._observations()
+            else:
+                self.map(self.sim.base_poses_xy_yaw())
         with self.timer.stage("observations_rewards"):
-            out_td = self._compute_observations()
-            out_td.set("reward", self.reward_buf.unsqueeze(-1))
+            if not (n_bad or self.perceived_map is not None):
+                observed = self._g_observe()
+                if self._g_observe.graph is not None:  # graph outputs are refilled in place by the next replay
+                    observed = tuple(t.clone() for t in observed)
+            if self._g_rewards.graph is not None:
+                reward = reward.clone()
+            self.reward_buf = reward
+            out_td = self._observation_td(*observed)
+            out_td.set("reward", reward.unsqueeze(-1))
             out_td.set("terminated", self.terminated.clone().unsqueeze(-1))
             out_td.set("truncated", self.truncated.clone().unsqueeze(-1))
             out_td.set("done", (self.terminated | self.truncated).unsqueeze(-1))
         return out_td
+
+    # step stages (graph-safe: in-place writes to static buffers, no host syncs, no random draws)
+    def _apply_actions(self) -> None:
+        """Clipped actions into the latency ring, each substep's delayed PD target into the sim."""
+        cfg, sim = self.cfg, self.sim
+        self.prev_actions.copy_(self.actions)
+        torch.clamp(self._action_in, -cfg.clip_actions, cfg.clip_actions, out=self.actions)
+        self.action_buffer.push(self.actions)
+        for j in range(cfg.sim.decimation):
+            delayed = self.action_buffer.get(self.action_lag[:, j])
+            torch.add(self.default_joint_pos + self.motor_offset, delayed, alpha=cfg.action_scale,
+                      out=sim.substep_targets[j])
+        self.last_joint_vel.copy_(self.joint_vel)
+
+    def _check_finite(self) -> torch.Tensor:
+        """``_finite`` / ``_bad`` per world, ``_due`` (commands due after this step, a NaN reset counted as a fresh
+        episode); returns 2 * (non-finite worlds) + any due, for one host read."""
+        sim = self.sim
+        torch.logical_and(torch.isfinite(sim.body_q[:, 0]).all(1) & torch.isfinite(sim.body_qd[:, 0]).all(1),
+                          torch.isfinite(self.joint_pos).all(1) & torch.isfinite(self.joint_vel).all(1),
+                          out=self._finite)
+        torch.logical_not(self._finite, out=self._bad)
+        length = torch.where(self._bad, 0, self.episode_length) + 1
+        torch.eq(length % self._resample_every(), 0, out=self._due)
+        return self._bad.sum() * 2 + self._due.any()
+
+    def _update_state(self) -> None:
+        """Episode lengths, base-frame state, joint accelerations, torques, foot contacts and air times."""
+        sim = self.sim
+        self.episode_length += 1
+        self._refresh_state()
+        self.joint_acc.copy_((self.joint_vel - self.last_joint_vel) / self.step_dt)
+        target = sim.substep_targets[-1]
+        kp = (sim.spec.kp * self.kp_scale)[:, None]
+        kd = (sim.spec.kd * self.kp_scale)[:, None]
+        self.torques.copy_(torch.clamp(kp * (target - self.joint_pos) - kd * self.joint_vel,
+                                       -self.torque_limit, self.torque_limit))
+        contact = self.contact_force_norm[:, self.feet_idx] > 1.0
+        torch.logical_or(contact, self.feet_contact_prev, out=self._feet_filt)
+        self.feet_first_contact.copy_((self.feet_air_time > 0) & self._feet_filt)
+        self.feet_air_time += self.step_dt
+        self.feet_contact_prev.copy_(contact)
+        self.commanded_distance += torch.norm(self.commands[:, :2], dim=1) * self.step_dt
+
+    def _terminations_rewards(self) -> torch.Tensor:
+        """Commands of the due worlds (from the draws made before), terminations, the reward (N,) and episode sums."""
+        self._apply_commands(self._due)
+        t = self.cfg.terminations
+        contact_term = (self.contact_force_norm[:, self._term_contact_idx] > t.contact_threshold_n).any(1)
+        fall = (self.projected_gravity[:, 2] > t.max_gravity_z) | (self.base_height < t.min_base_height_m)
+        x0, y0, x1, y1 = self._hf_extent
+        m = t.terrain_margin_m
+        p = self.base_pos_w
+        out = (p[:, 0] < x0 + m) | (p[:, 0] > x1 - m) | (p[:, 1] < y0 + m) | (p[:, 1] > y1 - m)
+        self.terminated.copy_((contact_term | fall) & self._finite)
+        self.truncated.copy_((self.episode_length >= self.max_episode_length) | out | self._bad)
+
+        reward = torch.zeros_like(self.reward_buf)
+        for fn, params, scale, ep_sum in self._active_rewards:
+            r = torch.mul(fn(self, **params), scale)
+            r.nan_to_num_(nan=0.0, posinf=0.0, neginf=0.0)  # r is ours (the term's output is left as it was)
+            reward += r
+            ep_sum += r
+        reward.masked_fill_(self._bad, 0.0)
+        self.feet_air_time.masked_fill_(self._feet_filt, 0.0)  # air times are >= 0: the same as * (~filt)
+        return reward
 
 
 def _centre(hf) -> tuple[float, float]:

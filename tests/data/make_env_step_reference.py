@@ -23,12 +23,17 @@ OVERRIDES = ["env.num_envs=2", "env.terrain.rows=2", "env.terrain.cols_per_kind=
 KEYS = ("reward", "policy", "critic", "map", "terminated", "truncated", "done")
 
 
-def rollout(steps: int = STEPS) -> dict[str, np.ndarray]:
+def rollout(steps: int = STEPS, device: str = "cpu", overrides: tuple[str, ...] = (), env_out: list | None = None
+            ) -> dict[str, np.ndarray]:
+    """The recorded quantities of the seeded rollout (on ``device``, with extra config ``overrides``); the env is
+    appended to ``env_out`` when given."""
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.train import resolve
 
     torch.manual_seed(0)
-    env = LocomotionEnv(resolve(WALK, OVERRIDES, device="cpu").env)
+    env = LocomotionEnv(resolve(WALK, [*OVERRIDES, *overrides], device=device).env)
+    if env_out is not None:
+        env_out.append(env)
     g = torch.Generator().manual_seed(1)
     td = env.reset()
     rec = {k: [] for k in KEYS}
@@ -37,11 +42,11 @@ def rollout(steps: int = STEPS) -> dict[str, np.ndarray]:
         if i == NAN_STEP:  # a non-finite world: reset inside _step (the NaN path)
             env.sim.joint_vel[0, 3] = float("nan")
         # large actions so that robots fall and worlds reset inside the window
-        td.set("action", 3.0 * (2.0 * torch.rand(2, 12, generator=g) - 1.0))
+        td.set("action", 3.0 * (2.0 * torch.rand(2, 12, generator=g) - 1.0).to(env.device))
         out, td = env.step_and_maybe_reset(td)
         for k in KEYS:
-            rec[k].append(out["next", k].detach().clone().numpy())
-        rec["reset_policy"].append(td["policy"].detach().clone().numpy())
+            rec[k].append(out["next", k].detach().cpu().numpy())
+        rec["reset_policy"].append(td["policy"].detach().cpu().numpy())
     data = {k: np.stack(v) for k, v in rec.items()}
     data["nan_resets"] = np.array(env.nan_resets)
     return data
