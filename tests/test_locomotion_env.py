@@ -197,9 +197,15 @@ def test_nan_world_is_reset_counted_and_observations_stay_finite(env):
     before = env.nan_resets
     env.sim.joint_vel[0, 3] = float("nan")
     env.sim.body_q[0, 0, 2] = float("nan")
-    out = env.step(td.set("action", torch.zeros(2, 12)))["next"]
+    step, nxt = env.step_and_maybe_reset(td.set("action", torch.zeros(2, 12)))
+    out = step["next"]
     assert env.nan_resets == before + 1 and env.extras["nan_resets"] == before + 1
-    assert out["truncated"][0] and not out["terminated"][0]
+    assert out["truncated"][0] and not out["terminated"][0] and not out["done"][1]
     for key in ("policy", "critic", "map", "reward"):
         assert torch.isfinite(out[key]).all(), key
+        assert (out[key][0] == 0).all(), key  # the diverged world's row is zeroed, the other world's is not
+        assert torch.isfinite(nxt[key] if key != "reward" else out[key]).all(), key
+    assert out["policy"][1].abs().sum() > 0
+    # reset within the same step_and_maybe_reset: the policy's next input is world 0's fresh episode
+    assert not nxt["done"].any() and int(env.episode_length[0]) == 0 and int(env.episode_length[1]) > 0
     assert torch.isfinite(env.sim.joint_pos).all() and torch.isfinite(env.sim.body_q).all()

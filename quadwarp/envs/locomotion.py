@@ -3,13 +3,15 @@
 Data flow per policy step: action -> latency ring buffer -> per-substep PD targets -> ``LocomotionSim.step``
 -> state tensors (views of Newton's arrays, rotated into the base frame) -> terminations, rewards (pure
 functions of ``rewards``) -> 3-layer map (``MultiLayerMap`` kernel) -> map latency ring buffer -> observations
-(pure functions of ``observations``). TorchRL convention: ``_step`` never resets; the collector calls
-``_reset`` with a ``"_reset"`` mask for done worlds. The exception is a world whose state went non-finite:
-it is reset inside ``_step`` (reported as truncated, counted in ``extras["nan_resets"]``) so no NaN leaves.
+(pure functions of ``observations``). TorchRL convention: ``_step`` never resets; ``step_and_maybe_reset`` resets
+the done worlds (``maybe_reset``). A world whose state went non-finite is reported truncated with zeroed
+observations and reward (counted in ``extras["nan_resets"]``), so no NaN leaves, and is reset with the done ones.
 
-On GPUs the torch work between the Warp launches runs as four CUDA graphs (``graphs.Captured``: actions -> targets,
-finiteness check, state update, commands + terminations + rewards, map latency + observations); the only host sync
-of a step reads the finiteness check's count. Random draws (command resampling) and resets stay eager.
+No host sync in a step or a reset (boxes scenes aside: placing boxes reads the reset world ids): the done worlds
+are reset by masked writes on every ``maybe_reset``, and the host only waits when it reads ``extras``. On GPUs the
+torch work between the Warp launches replays from CUDA graphs (``graphs.Captured``: actions -> targets, finiteness
+check, state update, commands + terminations + rewards, map latency + observations); random draws and the reset's
+writes stay eager.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import math
 
 import numpy as np
 import torch
+import warp as wp
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
@@ -130,7 +133,7 @@ class LocomotionEnv(EnvBase):
                                 for k, t in self.reward_terms.items() if t.weight != 0.0]
         self._last_episode_stats = z(1 + len(self.reward_terms))
         """Count of the episodes ended at the last reset that ended any, then their mean reward sums per term."""
-        self.nan_resets = 0
+        self._nan_count = torch.zeros((), dtype=torch.long, device=dev)
         self.timer = StageTimer()
         """Stage timer of ``_step`` / ``_reset`` (physics, maps, observations_rewards); disabled (free) unless a
         profiler swaps in an enabled one (``quadwarp profile``)."""
@@ -144,6 +147,7 @@ class LocomotionEnv(EnvBase):
         self.map = MultiLayerMap(DeviceScene.from_scene(scene, str(sim.device), m.box_cell_m), n,
                                  MapSpec(tuple(m.size), m.resolution, m.layers))
         self._map_now = self.map.torch()
+        self._map_poses_t = None
         self.perceived_map = None
         """``PerceivedMap`` (LiDAR -> occupancy -> compressor) feeding the map observation when ``map.source`` is
         "compressor"; None for the ground truth."""
@@ -192,6 +196,7 @@ class LocomotionEnv(EnvBase):
 
         # preallocated step buffers (static storage, as the CUDA graphs need) and outputs
         self._action_in = z(n, nj)
+        self._reset_mask = torch.zeros(n, dtype=torch.bool, device=dev)
         self._finite = torch.ones(n, dtype=torch.bool, device=dev)
         self._bad = torch.zeros(n, dtype=torch.bool, device=dev)
         self._due = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -236,10 +241,16 @@ class LocomotionEnv(EnvBase):
     def extras(self) -> dict:
         """``episode`` {"rew_<term>": mean sum per second of the episodes ended at the last reset that ended any},
         ``terrain_level`` (mean curriculum row), ``nan_resets`` (worlds reset for non-finite state so far)."""
-        vals = torch.cat([self._last_episode_stats, self.terrain_level.float().mean().reshape(1)]).tolist()
+        vals = torch.cat([self._last_episode_stats, self.terrain_level.float().mean().reshape(1),
+                          self._nan_count.float().reshape(1)]).tolist()  # one host sync
         episode = {} if vals[0] == 0 else {f"rew_{name}": v / self.cfg.terminations.episode_length_s
-                                            for name, v in zip(self.episode_sums, vals[1:-1])}
-        return {"episode": episode, "terrain_level": vals[-1], "nan_resets": self.nan_resets}
+                                            for name, v in zip(self.episode_sums, vals[1:-2])}
+        return {"episode": episode, "terrain_level": vals[-2], "nan_resets": int(vals[-1])}
+
+    @property
+    def nan_resets(self) -> int:
+        """Worlds reported truncated (and reset) because their state went non-finite, so far (reads the device)."""
+        return int(self._nan_count)
 
     # ------------------------------------------------------------------------------------------------- helpers
     def _uniform(self, n: int, rng: tuple[float, float], *shape: int) -> torch.Tensor:
@@ -250,8 +261,9 @@ class LocomotionEnv(EnvBase):
         when ``conservative``); the scene's void z outside the field."""
         h = self._hf_heights
         nx, ny = h.shape
-        u = (x - self._hf_origin[0]) / self._hf_res
-        v = (y - self._hf_origin[1]) / self._hf_res
+        # a diverged world's NaN position reads as outside the field (its state is discarded at the reset)
+        u = ((x - self._hf_origin[0]) / self._hf_res).nan_to_num(nan=-1.0)
+        v = ((y - self._hf_origin[1]) / self._hf_res).nan_to_num(nan=-1.0)
         inside = (u >= 0) & (v >= 0) & (u <= nx - 1) & (v <= ny - 1)
         i = u.floor().clamp(0, nx - 2).long()
         j = v.floor().clamp(0, ny - 2).long()
@@ -340,7 +352,7 @@ class LocomotionEnv(EnvBase):
 
     def _compute_map(self, fresh: torch.Tensor | None = None, advance: bool = True) -> torch.Tensor:
         """This step's map at the current poses (the ground truth, or what LiDAR + compressor make of it)."""
-        self.map(self.sim.base_poses_xy_yaw())
+        self.map(self._map_poses())
         if self.perceived_map is not None:  # what the robot's LiDAR + compressor see instead of the ground truth
             return self.perceived_map.update(self.base_pos_w, self.base_quat_w, fresh, advance=advance)
         return self._map_now
@@ -356,10 +368,25 @@ class LocomotionEnv(EnvBase):
         self.map_buffer.get(self.map_latency_steps)
 
     def _push_map_observe(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """The ground-truth map computed last into the latency ring, then the observations (graph-safe)."""
+        """The ground-truth map computed last into the latency ring, then the step's observations (graph-safe)."""
         self.map_buffer.push(self._map_now)
         self.map_buffer.get(self.map_latency_steps)
-        return self._observations()
+        return self._masked_observations()
+
+    def _masked_observations(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The observations with the rows of non-finite worlds zeroed (they are truncated and reset next)."""
+        observed = self._observations()
+        for t in observed:
+            t.masked_fill_(self._bad.view(-1, *([1] * (t.dim() - 1))), 0.0)
+        return observed
+
+    def _map_poses(self):
+        """The bases' (x, y, yaw) for the map kernel, non-finite values zeroed (a diverged world's map is unused)."""
+        poses = self.sim.base_poses_xy_yaw()
+        if self._map_poses_t is None:
+            self._map_poses_t = wp.to_torch(poses)
+        self._map_poses_t.nan_to_num_(nan=0.0, posinf=0.0, neginf=0.0)
+        return poses
 
     # ------------------------------------------------------------------------------------------------- reset
     def _update_curriculum(self, done: torch.Tensor) -> None:
@@ -435,18 +462,27 @@ class LocomotionEnv(EnvBase):
         self._update_map(fresh=mask, push=False)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        if tensordict is not None and "_reset" in tensordict.keys():
+            self._reset_mask.copy_(tensordict.get("_reset").reshape(self.num_envs))
+        else:
+            self._reset_mask.fill_(True)
+        return self._reset_masked(self._reset_mask)
+
+    def _reset_masked(self, mask: torch.Tensor) -> TensorDict:
+        """Reset the worlds in ``mask`` (masked writes: an empty mask changes nothing); every world's observations."""
         with self.timer.stage("observations_rewards"):
-            if tensordict is not None and "_reset" in tensordict.keys():
-                mask = tensordict.get("_reset").reshape(self.num_envs).to(torch.bool)
-            else:
-                mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
-            # the collector calls with a done world in the mask; an empty mask changes nothing (masked writes)
             self._reset_worlds(mask)
             self._update_map(fresh=mask, push=False)  # the other worlds' map history is left as it was
             td = self._compute_observations()
             for key in ("terminated", "truncated", "done"):
                 td.set(key, torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device))
         return td
+
+    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """TorchRL's ``maybe_reset`` (reset the done worlds after a step) without its host syncs: the reset runs on every
+        call with the done mask, and every world's observation and done flags are written into ``tensordict``."""
+        self._reset_mask.copy_(tensordict.get("done").reshape(self.num_envs))
+        return tensordict.update(self._reset_masked(self._reset_mask))
 
     # ------------------------------------------------------------------------------------------------- step
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -456,27 +492,23 @@ class LocomotionEnv(EnvBase):
             self.sim.step()
 
         with self.timer.stage("observations_rewards"):
-            # the one host-device sync of a step: how many worlds went non-finite, and whether commands are due
-            code = int(self._g_check())
-            n_bad, any_due = code >> 1, bool(code & 1)
-            if n_bad:  # reset now, report as truncated
-                self.nan_resets += n_bad
-                self._reset_worlds(self._bad)
+            self._g_check()
             self._g_state()
             if self.commands_override:
                 self._due.zero_()
-            elif any_due:
+            else:  # draws for every world; the due ones take them (no host sync to ask which)
                 self._draw_commands()
             reward = self._g_rewards()
 
         with self.timer.stage("maps"):
-            if n_bad or self.perceived_map is not None:
-                self._update_map(fresh=self._bad if n_bad else None)
-                observed = self._observations()
+            if self.perceived_map is not None:
+                self._update_map()
             else:
-                self.map(self.sim.base_poses_xy_yaw())
+                self.map(self._map_poses())
         with self.timer.stage("observations_rewards"):
-            if not (n_bad or self.perceived_map is not None):
+            if self.perceived_map is not None:
+                observed = self._masked_observations()
+            else:
                 observed = self._g_observe()
                 if self._g_observe.graph is not None:  # graph outputs are refilled in place by the next replay
                     observed = tuple(t.clone() for t in observed)
@@ -503,17 +535,16 @@ class LocomotionEnv(EnvBase):
                       out=sim.substep_targets[j])
         self.last_joint_vel.copy_(self.joint_vel)
 
-    def _check_finite(self) -> torch.Tensor:
-        """``_finite`` / ``_bad`` per world, ``_due`` (commands due after this step, a NaN reset counted as a fresh
-        episode); returns 2 * (non-finite worlds) + any due, for one host read."""
+    def _check_finite(self) -> None:
+        """``_finite`` / ``_bad`` per world (counted into ``_nan_count``) and ``_due`` (commands due after this
+        step)."""
         sim = self.sim
         torch.logical_and(torch.isfinite(sim.body_q[:, 0]).all(1) & torch.isfinite(sim.body_qd[:, 0]).all(1),
                           torch.isfinite(self.joint_pos).all(1) & torch.isfinite(self.joint_vel).all(1),
                           out=self._finite)
         torch.logical_not(self._finite, out=self._bad)
-        length = torch.where(self._bad, 0, self.episode_length) + 1
-        torch.eq(length % self._resample_every(), 0, out=self._due)
-        return self._bad.sum() * 2 + self._due.any()
+        self._nan_count += self._bad.sum()
+        torch.eq((self.episode_length + 1) % self._resample_every(), 0, out=self._due)
 
     def _update_state(self) -> None:
         """Episode lengths, base-frame state, joint accelerations, torques, foot contacts and air times."""

@@ -4,6 +4,11 @@
 
 A seeded 2-world walk env (2 x 1 curriculum tiles) takes ``STEPS`` seeded random actions through
 ``step_and_maybe_reset`` (world 0's joint velocity set to NaN before step ``NAN_STEP``); every step's reward, observations and done flags are stored.
+
+Re-recorded on purpose (2026-12-13) when the step and reset lost their host syncs: the curriculum draws its
+wrap-around rows and the commands their candidates on every step/reset instead of only when needed, and a
+non-finite world is reset by the collector's reset (its step row zeroed) instead of inside ``_step``; both shift
+the env's random stream. The CUDA-graph refactor that came first was checked bitwise against the earlier recording.
 """
 
 from __future__ import annotations
