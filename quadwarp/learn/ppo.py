@@ -86,6 +86,9 @@ class PPOConfig:
     """Print a log line every this many iterations (metrics.csv gets every one)."""
     tensorboard: bool = True
     """Also write TensorBoard events (skipped, with a notice, if tensorboard is not installed)."""
+    tf32: bool = True
+    """On CUDA: TF32 matmuls and convolutions (Ampere and later; ~1e-3 relative precision, several times faster) and
+    cuDNN autotuning for the fixed minibatch shapes. Process-wide settings."""
     model: ModelConfig = field(default_factory=ModelConfig)
     """Actor and critic networks."""
 
@@ -100,13 +103,19 @@ def new_run_dir(cfg: PPOConfig) -> Path:
     return path
 
 
+def adapt_learning_rate_(lr: torch.Tensor, kl: torch.Tensor, cfg: PPOConfig) -> torch.Tensor:
+    """rsl_rl's KL-adaptive rule, in place on the 0-d tensor ``lr`` given a minibatch's mean KL (no host sync): divide
+    by 1.5 when KL > 2 desired_kl, multiply by 1.5 when 0 < KL < desired_kl / 2, within [min_lr, max_lr]."""
+    down = kl > cfg.desired_kl * 2.0
+    up = (kl > 0.0) & (kl < cfg.desired_kl / 2.0)
+    new = torch.where(down, (lr / 1.5).clamp(min=cfg.min_lr), torch.where(up, (lr * 1.5).clamp(max=cfg.max_lr), lr))
+    return lr.copy_(new)
+
+
 def adapt_learning_rate(lr: float, kl: float, cfg: PPOConfig) -> float:
-    """rsl_rl's KL-adaptive rule: the new learning rate given the mean KL of a minibatch."""
-    if kl > cfg.desired_kl * 2.0:
-        return max(cfg.min_lr, lr / 1.5)
-    if 0.0 < kl < cfg.desired_kl / 2.0:
-        return min(cfg.max_lr, lr * 1.5)
-    return lr
+    """:func:`adapt_learning_rate_` on Python floats."""
+    return float(adapt_learning_rate_(torch.tensor(lr, dtype=torch.float64), torch.tensor(kl, dtype=torch.float64),
+                                      cfg))
 
 
 def gaussian_kl(old_loc, old_scale, loc, scale) -> torch.Tensor:
@@ -146,8 +155,19 @@ class PPOTrainer:
             clip_value=cfg.use_clipped_value_loss, functional=False)
         self.gae = GAE(gamma=cfg.gamma, lmbda=cfg.lam, value_network=self.model.critic, average_gae=False,
                        auto_reset_env=cfg.auto_reset_env, device=self.device)
+        if self.device.type == "cuda" and cfg.tf32:
+            torch.backends.cuda.matmul.allow_tf32 = True
+            torch.backends.cudnn.allow_tf32 = True
+            torch.backends.cudnn.benchmark = True
         self.learning_rate = cfg.learning_rate
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=self.learning_rate)
+        """Current learning rate (a copy of ``_lr`` as of the last update)."""
+        self._lr = torch.tensor(cfg.learning_rate, dtype=torch.float32, device=self.device)
+        """The optimizer's learning rate, on the device: the KL-adaptive rule updates it without host syncs."""
+        # CUDA: fused Adam reads the tensor learning rate on the device; the CPU takes it as a float (a tensor lr
+        # makes CPU Adam many times slower)
+        self._lr_on_device = self.device.type == "cuda"
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=self._lr if self._lr_on_device else cfg.learning_rate,
+                                          fused=self._lr_on_device)
         self.iteration = 0
         """Completed iterations."""
         self.total_env_steps = 0
@@ -221,7 +241,7 @@ class PPOTrainer:
         size = flat.shape[0]
         mb_size = size // cfg.num_mini_batches
         totals: dict[str, torch.Tensor] = {}
-        kl_sum, n_updates = 0.0, 0
+        kl_sum, n_updates = torch.zeros((), device=self.device), 0
         params = [p for p in self.model.parameters() if p.requires_grad]
         for _ in range(cfg.num_learning_epochs):
             perm = torch.randperm(size, device=self.device)
@@ -229,11 +249,11 @@ class PPOTrainer:
                 mb = flat[perm[i * mb_size:(i + 1) * mb_size]]
                 out = self.loss(mb)
                 # as rsl_rl: the KL of this minibatch's forward pass sets the learning rate of this step
-                kl = self._kl(mb)
+                kl = torch.as_tensor(self._kl(mb), dtype=torch.float32, device=self.device)
                 if cfg.schedule == "adaptive":
-                    self.learning_rate = adapt_learning_rate(self.learning_rate, kl, cfg)
-                    for group in self.optimizer.param_groups:
-                        group["lr"] = self.learning_rate
+                    adapt_learning_rate_(self._lr, kl, cfg)
+                    if not self._lr_on_device:
+                        self._set_optimizer_lr()
                 loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
                 self.optimizer.zero_grad(set_to_none=False)
                 loss.backward()
@@ -247,14 +267,23 @@ class PPOTrainer:
                         totals[key] = totals.get(key, 0.0) + out[key].detach().mean()
                 kl_sum += kl
                 n_updates += 1
-        stats = {k: float(v) / n_updates for k, v in totals.items()}
-        stats["kl"] = kl_sum / n_updates
-        stats["learning_rate"] = self.learning_rate
-        stats["action_std"] = float(self.model.action_std.detach().mean())
+        # one host sync for every statistic of the update
+        keys = list(totals)
+        values = torch.stack([*(totals[k] for k in keys), kl_sum, self._lr.to(kl_sum.dtype),
+                              self.model.action_std.detach().mean()]).tolist()
+        stats = {k: v / n_updates for k, v in zip(keys, values)}
+        stats["kl"] = values[-3] / n_updates
+        self.learning_rate = stats["learning_rate"] = values[-2]
+        stats["action_std"] = values[-1]
         return stats
 
+    def _set_optimizer_lr(self) -> None:
+        """Point the optimizer at ``_lr`` (the tensor itself on CUDA, its value on the CPU)."""
+        for group in self.optimizer.param_groups:
+            group["lr"] = self._lr if self._lr_on_device else float(self._lr)
+
     @torch.no_grad()
-    def _kl(self, mb: TensorDictBase) -> float:
+    def _kl(self, mb: TensorDictBase) -> torch.Tensor:
         """Mean KL between the rollout policy and the current one on a minibatch (read off the loss's forward
         pass of it), averaged over ranks."""
         loc, scale = self.model.policy_net.last
@@ -262,7 +291,7 @@ class PPOTrainer:
         if self.world_size > 1:
             dist.all_reduce(kl)
             kl = kl / self.world_size
-        return float(kl)
+        return kl
 
     # --- loop --------------------------------------------------------------------------------
 
@@ -344,8 +373,8 @@ class PPOTrainer:
         self.optimizer.load_state_dict(ckpt["optimizer"])
         self.iteration, self.total_env_steps = int(ckpt["iteration"]), int(ckpt["total_env_steps"])
         self.learning_rate = float(ckpt["learning_rate"])
-        for group in self.optimizer.param_groups:
-            group["lr"] = self.learning_rate
+        self._lr.fill_(self.learning_rate)
+        self._set_optimizer_lr()  # loading replaced the groups' lr with the saved one
         ranks = ckpt["ranks"]
         if len(ranks) != self.world_size and self.rank == 0:
             print(f"resume: checkpoint has {len(ranks)} ranks, running {self.world_size}; "

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Last call of a GPU session (repo root, after staging): play the newest walking run, run the rsl_rl comparison
+# (COMPARE_STEPS env-steps per learner at COMPARE_ENVS robots), bring the Warp kernel cache home. Into $OUT.
+set -u
+OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
+G=$([ -f ~/graph_ok ] && echo true || echo false)
+RUN=$(ls -td ~/runs/walk/*/ | head -1)
+python -m quadwarp play "$RUN" --num-envs 256 --steps 1000 --device cuda:0 env.cuda_graph=$G 2>&1 \
+  | grep -v "^Module\|took .* ms" | tail -30 | tee "$OUT/play_walk.json"
+if [ "${COMPARE_STEPS:-0}" != 0 ]; then
+  timeout "${COMPARE_TIMEOUT:-300}" python experiments/compare_rsl_rl.py --config configs/locomotion/walk.yaml \
+    --env-steps "$COMPARE_STEPS" --num-envs "${COMPARE_ENVS:-1024}" --device cuda:0 --out ~/compare \
+    env.cuda_graph=$G 2>&1 | grep -v "^Module\|took .* ms" | tail -40
+  cp ~/compare/ours/curve.csv "$OUT/compare_ours_curve.csv"; cp ~/compare/rsl_rl/curve.csv "$OUT/compare_rsl_rl_curve.csv"
+  cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null; cp ~/compare/*.png "$OUT/" 2>/dev/null
+fi
+tar -C ~/.cache/warp -cf - . | xz -3 > "$OUT/warp-cache.tar.xz"
+ls -la "$OUT"
