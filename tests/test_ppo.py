@@ -346,3 +346,18 @@ def test_learning_curve_png(tmp_path, capsys):
     assert out.read_bytes()[:4] == b"\x89PNG" and out.stat().st_size > 10_000
     assert main(["curves", str(trainer.run_dir), "--columns", "nope"]) == 1
     assert "none of the columns" in capsys.readouterr().err
+
+
+def test_init_from_takes_networks_and_counts_not_optimizer(tmp_path):
+    a = PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "a", max_iterations=2))
+    a.learn()
+    policy = a.run_dir / "checkpoints" / "policy.pt"
+    b = PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "b", max_iterations=3, init_from=str(policy)))
+    assert b.iteration == 2 and b.total_env_steps == a.total_env_steps
+    for (k, va), vb in zip(a.model.state_dict().items(), b.model.state_dict().values()):
+        torch.testing.assert_close(va, vb, msg=k)
+    assert not b.optimizer.state  # a fresh optimizer
+    b.learn()
+    assert b.iteration == 3
+    with pytest.raises(FileNotFoundError, match="ppo.init_from"):
+        PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "c", init_from=str(tmp_path / "missing.pt")))

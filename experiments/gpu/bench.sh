@@ -5,8 +5,9 @@
 # the stage profile. Results go to $OUT.
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
-python -m pytest -q -p no:cacheprovider tests/test_env_graphs.py 2>&1 | tail -4 | tee "$OUT/test_env_graphs.txt"
-grep -q "passed" "$OUT/test_env_graphs.txt" && ! grep -q "failed\|error" "$OUT/test_env_graphs.txt" && touch ~/graph_ok
+python -m pytest -q -p no:cacheprovider tests/test_env_graphs.py 2>&1 | grep -v "linesearch\|warn_overflow" \
+  | grep -E "^E |passed|failed|Error" | head -40 | tee "$OUT/test_env_graphs.txt"
+grep -q "passed" "$OUT/test_env_graphs.txt" && ! grep -q "failed\|rror" "$OUT/test_env_graphs.txt" && touch ~/graph_ok
 G=$([ -f ~/graph_ok ] && echo true || echo false)
 echo "env.cuda_graph=$G"
 python -m quadwarp bench env --device cuda --num-envs 4096 env.cuda_graph=$G 2>&1 | grep '^{' \

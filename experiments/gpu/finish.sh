@@ -12,7 +12,8 @@ if [ "${COMPARE_STEPS:-0}" != 0 ]; then
     --env-steps "$COMPARE_STEPS" --num-envs "${COMPARE_ENVS:-1024}" --device cuda:0 --out ~/compare \
     env.cuda_graph=$G 2>&1 | grep -v "^Module\|took .* ms" | tail -40
   cp ~/compare/ours/curve.csv "$OUT/compare_ours_curve.csv"; cp ~/compare/rsl_rl/curve.csv "$OUT/compare_rsl_rl_curve.csv"
-  cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null; cp ~/compare/*.png "$OUT/" 2>/dev/null
+  cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null
 fi
+[ -d ~/compout ] && cp ~/compout/* "$OUT/"   # anything a background job left for this call
 tar -C ~/.cache/warp -cf - . | xz -3 > "$OUT/warp-cache.tar.xz"
 ls -la "$OUT"

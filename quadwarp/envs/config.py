@@ -123,6 +123,9 @@ class TerminationsConfig:
     """Fall when the base is lower than this above the ground under it [m]."""
     terrain_margin_m: float = 0.5
     """Truncate when the base comes within this of the height field's edge [m]."""
+    diverged_speed: float = 50.0
+    """A world whose base moves faster than this [m/s, rad/s] or a joint faster than 10x this [rad/s] has diverged
+    (the solver blew up): like a non-finite state, its row is zeroed, it is truncated and reset."""
 
 
 @dataclass

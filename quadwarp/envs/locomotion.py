@@ -536,11 +536,12 @@ class LocomotionEnv(EnvBase):
         self.last_joint_vel.copy_(self.joint_vel)
 
     def _check_finite(self) -> None:
-        """``_finite`` / ``_bad`` per world (counted into ``_nan_count``) and ``_due`` (commands due after this
-        step)."""
-        sim = self.sim
-        torch.logical_and(torch.isfinite(sim.body_q[:, 0]).all(1) & torch.isfinite(sim.body_qd[:, 0]).all(1),
-                          torch.isfinite(self.joint_pos).all(1) & torch.isfinite(self.joint_vel).all(1),
+        """``_finite`` / ``_bad`` per world (non-finite or diverged state, counted into ``_nan_count``) and ``_due``
+        (commands due after this step)."""
+        sim, v = self.sim, self.cfg.terminations.diverged_speed
+        # NaN compares False: a non-finite velocity fails its bound, as a non-finite pose fails isfinite
+        torch.logical_and(torch.isfinite(sim.body_q[:, 0]).all(1) & (sim.body_qd[:, 0].abs() < v).all(1),
+                          torch.isfinite(self.joint_pos).all(1) & (self.joint_vel.abs() < 10.0 * v).all(1),
                           out=self._finite)
         torch.logical_not(self._finite, out=self._bad)
         self._nan_count += self._bad.sum()

@@ -86,6 +86,10 @@ class PPOConfig:
     """Print a log line every this many iterations (metrics.csv gets every one)."""
     tensorboard: bool = True
     """Also write TensorBoard events (skipped, with a notice, if tensorboard is not installed)."""
+    init_from: str | None = None
+    """Start from the networks (weights and normalizers) of this checkpoint (a ``policy.pt`` or a full one), with its
+    iteration and env-step counts so curves continue; optimizer, RNG and episodes start fresh (not an exact
+    resume: use ``--resume`` for that). None: random initialization."""
     tf32: bool = True
     """On CUDA: TF32 matmuls and convolutions (Ampere and later; ~1e-3 relative precision, several times faster) and
     cuDNN autotuning for the fixed minibatch shapes. Process-wide settings."""
@@ -180,6 +184,8 @@ class PPOTrainer:
         self.metrics: MetricsLog | None = None
         self.step_callback: Callable[[EnvBase], None] | None = None
         """Called with the env after every rollout step (rank 0), e.g. to stream frames to the viewer."""
+        if cfg.init_from:
+            self.init_from(cfg.init_from)
         if self.rank == 0:
             (self.run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
             save_config(save_config_obj if save_config_obj is not None else cfg, self.run_dir / "config.yaml")
@@ -365,6 +371,18 @@ class PPOTrainer:
             policy = {k: state[k] for k in ("iteration", "total_env_steps", "model", "config")}
             atomic_torch_save(policy, path.parent / "policy.pt")
         return path
+
+    def init_from(self, path: str | os.PathLike) -> None:
+        """Networks and iteration / env-step counts of a checkpoint (see ``PPOConfig.init_from``)."""
+        path = Path(path).expanduser()
+        if not path.is_file():
+            raise FileNotFoundError(f"ppo.init_from: no checkpoint at {path}")
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        try:
+            self.model.load_state_dict(ckpt["model"])
+        except RuntimeError as err:
+            raise ValueError(f"ppo.init_from: {path} holds networks of another shape ({err})") from None
+        self.iteration, self.total_env_steps = int(ckpt["iteration"]), int(ckpt["total_env_steps"])
 
     def resume(self, path: str | os.PathLike) -> None:
         """Load a checkpoint; :meth:`learn` then continues as if never interrupted (given the same env)."""
