@@ -14,6 +14,11 @@ if [ "${COMPARE_STEPS:-0}" != 0 ]; then
   cp ~/compare/ours/curve.csv "$OUT/compare_ours_curve.csv"; cp ~/compare/rsl_rl/curve.csv "$OUT/compare_rsl_rl_curve.csv"
   cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null
 fi
-[ -d ~/compout ] && cp ~/compout/* "$OUT/"   # anything a background job left for this call
+# a compressor trained by a background job of an earlier call (COMP_CODE: the checkout it was trained with)
+if [ -f ~/comp_ckpt ]; then
+  (cd "${COMP_CODE:-.}" && PYTHONPATH=$PWD:$PYTHONPATH python -m quadwarp compressor eval "$(cat ~/comp_ckpt)" \
+     --data ~/data/comp64k --device cuda > ~/compout/eval_compressor_1x1_w32.json 2>&1; tail -c 1500 ~/compout/eval_compressor_1x1_w32.json)
+fi
+[ -d ~/compout ] && cp ~/compout/* "$OUT/"
 tar -C ~/.cache/warp -cf - . | xz -3 > "$OUT/warp-cache.tar.xz"
 ls -la "$OUT"
