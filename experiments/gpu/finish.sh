@@ -14,11 +14,16 @@ if [ "${COMPARE_STEPS:-0}" != 0 ]; then
   cp ~/compare/ours/curve.csv "$OUT/compare_ours_curve.csv"; cp ~/compare/rsl_rl/curve.csv "$OUT/compare_rsl_rl_curve.csv"
   cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null
 fi
-# a compressor trained by a background job of an earlier call (COMP_CODE: the checkout it was trained with)
+# compressors trained by a background job of an earlier call (~/comp_ckpt lists them; COMP_CODE: the checkout they
+# were trained with), evaluated here on the idle GPU; everything of theirs comes back as one compressor.tar
 if [ -f ~/comp_ckpt ]; then
-  (cd "${COMP_CODE:-.}" && PYTHONPATH=$PWD:$PYTHONPATH python -m quadwarp compressor eval "$(cat ~/comp_ckpt)" \
-     --data ~/data/comp64k --device cuda > ~/compout/eval_compressor_1x1_w32.json 2>&1; tail -c 1500 ~/compout/eval_compressor_1x1_w32.json)
+  while read -r CKPT; do
+    NAME=$(basename "$(dirname "$(dirname "$CKPT")")")
+    (cd "${COMP_CODE:-.}" && PYTHONPATH=$PWD:$PYTHONPATH python -m quadwarp compressor eval "$CKPT" \
+       --data ~/data/comp64k --device cuda > ~/compout/eval_$NAME.json 2>&1)
+    echo "$NAME"; tail -c 1200 ~/compout/eval_$NAME.json
+  done < ~/comp_ckpt
 fi
-[ -d ~/compout ] && cp ~/compout/* "$OUT/"
+[ -d ~/compout ] && tar -C ~/compout -cf "$OUT/compressor.tar" .
 tar -C ~/.cache/warp -cf - . | xz -3 > "$OUT/warp-cache.tar.xz"
 ls -la "$OUT"
