@@ -18,9 +18,9 @@ fi
 # were trained with), evaluated here on the idle GPU; everything of theirs comes back as one compressor.tar
 if [ -f ~/comp_ckpt ]; then
   while read -r CKPT; do
-    NAME=$(basename "$(dirname "$(dirname "$CKPT")")")
+    NAME=$(echo "$CKPT" | grep -o "comp_[a-z0-9_]*" | head -1)
     (cd "${COMP_CODE:-.}" && PYTHONPATH=$PWD:$PYTHONPATH python -m quadwarp compressor eval "$CKPT" \
-       --data ~/data/comp64k --device cuda > ~/compout/eval_$NAME.json 2>&1)
+       --data ~/data/comp64k --device cuda < /dev/null > ~/compout/eval_$NAME.json 2>&1)
     echo "$NAME"; tail -c 1200 ~/compout/eval_$NAME.json
   done < ~/comp_ckpt
 fi
