@@ -195,3 +195,29 @@ def test_train_eval_and_figure(tiny_dataset, tmp_path):
     assert bf16["precision"] == "bf16" and abs(bf16["test"]["mae"] - result["test"]["mae"]) < 0.05
     png = compressor_figure(str(run / "best.pt"), str(tmp_path / "fig.png"), robots=1, frames=2)
     assert png.stat().st_size > 20_000
+
+
+def test_cli_trains_stem_variant_and_evals_each_precision(tiny_dataset, tmp_path, capsys):
+    from quadwarp.cli import main
+    from quadwarp.perception.compressor import _errors, _to_device, load_compressor
+
+    out, _ = tiny_dataset
+    assert main(["compressor", "train", "--data", str(out), "--epochs", "1", "--batch-size", "8", "--width", "8",
+                 "--stem", "1x1", "--out", str(tmp_path / "runs")]) == 0
+    ckpt = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["checkpoint"]
+    assert torch.load(ckpt, weights_only=True)["model_cfg"] == {"bins": 100, "layers": 3, "width": 8, "stem": "1x1"}
+    assert main(["compressor", "eval", ckpt, "--data", str(out), "--timing-batch", "8",
+                 "--precision", "fp32", "bf16"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["model_cfg"]["stem"] == "1x1" and res["timing_batch"] == 8 and res["precision"] == "fp32"
+    assert set(res["by_precision"]) == {"fp32", "bf16"} and res["inference_ms_8"] > 0
+    for p, r in res["by_precision"].items():
+        assert r["inference_ms"] > 0 and r["optimizations"]["precision"] == p
+        assert r["optimizations"]["fold_batchnorm"] and not r["optimizations"]["cuda_graph"]  # CPU: eager
+    assert res["test"] == res["by_precision"]["fp32"]["test"]
+    plain = _errors(load_compressor(ckpt), _to_device(load_split(out, "test"), torch.device("cpu")))
+    assert res["test"]["mae"] == pytest.approx(plain["mae"], abs=1e-5)  # folded fp32 == the model as trained
+    assert abs(res["by_precision"]["bf16"]["test"]["mae"] - plain["mae"]) < 0.05
+    with pytest.raises(SystemExit):
+        main(["compressor", "train", "--data", str(out), "--stem", "3x3"])
+    assert "invalid choice" in capsys.readouterr().err

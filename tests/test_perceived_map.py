@@ -20,10 +20,11 @@ from quadwarp.terrain.scene import Boxes, HeightField, Scene
 BASE_Z = 0.32
 
 
-def save_checkpoint(path: Path, width: int = 8) -> Path:
-    """An untrained compressor in ``train``'s checkpoint format; random head so the output depends on the input."""
+def save_checkpoint(path: Path, width: int = 8, stem: str | None = None) -> Path:
+    """An untrained compressor in ``train``'s checkpoint format (without ``stem``: the format from before the stem
+    option); random head so the output depends on the input."""
     torch.manual_seed(0)
-    cfg = {"bins": 100, "layers": 3, "width": width}
+    cfg = {"bins": 100, "layers": 3, "width": width, **({} if stem is None else {"stem": stem})}
     model = TerrainCompressor(**cfg)
     torch.nn.init.normal_(model.head.weight, std=0.05)
     torch.save({"model": model.state_dict(), "model_cfg": cfg, "epoch": 0, "test_mae": float("nan")}, path)
@@ -104,6 +105,17 @@ def test_maps_roll_with_the_robot(scene, ckpt):
     assert not new[:, -1].any()
 
 
+def test_stem_checkpoint_through_the_fast_path(scene, tmp_path):
+    pm = make(scene, save_checkpoint(tmp_path / "stem.pt", stem="1x1"))
+    assert pm.model.stem is not None and pm.compressor.precision == "fp32"  # "auto" on CPU
+    pos, quat = poses()
+    out = pm.update(pos, quat, advance=False).clone()
+    with torch.no_grad():
+        want = pm.model(pm.occupancy) + (pos[:, 2] + pm.spec.z_offset)[:, None, None, None]
+    torch.testing.assert_close(out, want, rtol=0, atol=1e-5)  # folded BatchNorm, channels_last == the model
+    assert float((out[0] - out[1]).abs().max()) > 1e-4
+
+
 def test_config_errors_name_the_keys(scene, ckpt, tmp_path):
     with pytest.raises(ValueError, match="env.map.compressor_checkpoint"):
         check_map_config(MapConfig(source="compressor"))
@@ -113,6 +125,8 @@ def test_config_errors_name_the_keys(scene, ckpt, tmp_path):
         check_map_config(MapConfig(source="lidar"))
     check_map_config(MapConfig())  # ground truth needs nothing
     check_map_config(MapConfig(source="compressor", compressor_checkpoint=str(ckpt)))
+    with pytest.raises(ValueError, match="env.map.compressor_precision"):
+        check_map_config(MapConfig(source="compressor", compressor_checkpoint=str(ckpt), compressor_precision="fp16"))
     with pytest.raises(ValueError, match="must match|match the occupancy crop"):
         PerceivedMap(scene, 2, ckpt, MapSpec((2.0, 1.0), 0.05, 3), step_dt=0.02)
     with pytest.raises(ValueError, match="env.map.size"):

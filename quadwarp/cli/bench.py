@@ -8,7 +8,7 @@ from .common import add_device, check_device, positive_int
 
 
 def register(sub) -> None:
-    """Add ``bench maps`` and ``bench env``."""
+    """Add ``bench maps``, ``bench env`` and ``bench compressor``."""
     p = sub.add_parser("bench", help="benchmarks that print JSON lines",
                        description="Benchmarks of the custom kernels against their baselines; one JSON line per case.")
     bsub = p.add_subparsers(dest="bench_command", metavar="TARGET", required=True)
@@ -43,6 +43,19 @@ def register(sub) -> None:
     e.add_argument("--iterations", type=positive_int, default=None,
                    help="timed training iterations (default: 1 on the CPU, 2 on a GPU)")
     e.set_defaults(run=run_env)
+    c = bsub.add_parser("compressor", help="terrain-compressor inference time by stem, width and precision",
+                        description="Untrained compressors (timing does not depend on the weights) of each stem and "
+                                    "width, through the fast inference path (folded BatchNorm, channels_last, "
+                                    "cudnn.benchmark) eager and as a CUDA graph, against the plain fp32 model; "
+                                    "one JSON line per stem, width and precision (GFLOP, parameters, ms per batch).")
+    c.add_argument("--widths", type=positive_int, nargs="+", default=[32, 48, 64], help="widths (default: 32 48 64)")
+    c.add_argument("--stems", nargs="+", choices=("none", "1x1"), default=["1x1"], help="stems (default: 1x1)")
+    c.add_argument("--precision", nargs="+", choices=("fp32", "bf16", "auto"), default=["auto"],
+                   help="precisions (default: auto, bf16 on CUDA, fp32 on the CPU)")
+    c.add_argument("--batch", type=positive_int, default=None, help="grids per batch (default: 4096, 64 on the CPU)")
+    c.add_argument("--device", default=None, help="torch device: cpu or cuda (default: cuda if present, else cpu)")
+    c.add_argument("--no-cuda-graph", action="store_true", help="time eagerly only")
+    c.set_defaults(run=run_compressor)
 
 
 def run_maps(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -62,5 +75,24 @@ def run_env(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from ..benchmarks import env
 
     for row in env.run(args.config, args.overrides, args.num_envs, device, args.steps, args.iterations):
+        print(json.dumps(row), flush=True)
+    return 0
+
+
+def run_compressor(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """Run the compressor benchmark, one JSON line per stem, width and precision."""
+    import json
+    import sys
+
+    import torch
+
+    device = args.device or ("cuda" if torch.cuda.is_available() else "cpu")
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        parser.error(f"--device {device}: CUDA is not available to torch")
+    from ..benchmarks import compressor
+
+    batch = args.batch or (4096 if device.startswith("cuda") else 64)
+    for row in compressor.run(args.widths, args.stems, args.precision, batch, device, not args.no_cuda_graph,
+                              log=lambda s: print(s, file=sys.stderr, flush=True)):
         print(json.dumps(row), flush=True)
     return 0

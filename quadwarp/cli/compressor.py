@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from .common import add_device, check_device, positive_int
 
@@ -29,6 +30,9 @@ def register(sub) -> None:
     t.add_argument("--epochs", type=positive_int, default=30, help="epochs (default: 30)")
     t.add_argument("--batch-size", type=positive_int, default=256, help="batch size (default: 256)")
     t.add_argument("--width", type=positive_int, default=64, help="UNet width (default: 64)")
+    t.add_argument("--stem", choices=("none", "1x1"), default="none",
+                   help="first layer: none (3x3 block from the height bins, the shipped net) or 1x1 (1x1 conv "
+                        "bins -> width first; the fast variant) (default: none)")
     t.add_argument("--device", default="cpu", help="torch device: cpu or cuda (default: cpu)")
     t.add_argument("--out", default="runs/compressor", help="run root (default: runs/compressor)")
     t.add_argument("--seed", type=int, default=0, help="seed (default: 0)")
@@ -38,8 +42,14 @@ def register(sub) -> None:
     e.add_argument("checkpoint", help="checkpoint file (.pt)")
     e.add_argument("--data", required=True, help="dataset directory")
     e.add_argument("--device", default="cpu", help="torch device: cpu or cuda (default: cpu)")
-    e.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
-                   help="inference precision for both the errors and the timing (default: fp32)")
+    e.add_argument("--precision", nargs="+", choices=("fp32", "bf16", "auto"), default=None,
+                   help="inference precisions, each timed and used for the errors; the first fills the top-level "
+                        "keys (default: bf16 fp32 on CUDA, fp32 on CPU; auto: bf16 on CUDA, fp32 on CPU)")
+    e.add_argument("--timing-batch", type=positive_int, default=4096, help="grids per timed batch (default: 4096)")
+    e.add_argument("--cuda-graph", action=argparse.BooleanOptionalAction, default=True,
+                   help="on CUDA, replay a CUDA graph captured for the timing batch (default: on)")
+    e.add_argument("--channels-last", action=argparse.BooleanOptionalAction, default=True,
+                   help="channels_last activations (default: on)")
     e.set_defaults(run=run_eval)
 
     f = cs.add_parser("figure", help="occupancy, prediction and truth on crawl, climb and gap scenes (PNG)",
@@ -71,7 +81,8 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from ..perception.compressor import TrainConfig, train
 
     run = train(TrainConfig(data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size,
-                            width=args.width, device=args.device, seed=args.seed), log=lambda s: print(s, flush=True))
+                            width=args.width, stem=args.stem, device=args.device, seed=args.seed),
+                log=lambda s: print(s, flush=True))
     print(json.dumps({"run": str(run), "checkpoint": str(run / "best.pt")}))
     return 0
 
@@ -80,7 +91,10 @@ def run_eval(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """Evaluate and print JSON."""
     from ..perception.compressor import evaluate
 
-    print(json.dumps(evaluate(args.checkpoint, args.data, args.device, precision=args.precision), indent=1))
+    result = evaluate(args.checkpoint, args.data, args.device, timing_batch=args.timing_batch,
+                      precision=args.precision, cuda_graph=args.cuda_graph, channels_last=args.channels_last,
+                      log=lambda s: print(s, file=sys.stderr, flush=True))
+    print(json.dumps(result, indent=1))
     return 0
 
 

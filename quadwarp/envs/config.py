@@ -174,6 +174,10 @@ class MapConfig:
     occupancy -> terrain compressor, ``quadwarp.envs.perceived_map``; needs a 20 x 10 map at 0.1 m)."""
     compressor_checkpoint: str | None = None
     """Compressor checkpoint (``quadwarp compressor train``'s best.pt / last.pt); required when source is "compressor"."""
+    compressor_precision: str = "auto"
+    """Compressor inference precision: "fp32", "bf16" or "auto" (bf16 on CUDA, fp32 on CPU)."""
+    compressor_cuda_graph: bool = True
+    """On CUDA, run the compressor as one CUDA graph captured for ``num_envs`` grids (eager if capture fails)."""
     lidar_rate_hz: float = 10.0
     """LiDAR frame rate with source "compressor": one frame every round(1 / (rate * policy dt)) policy steps."""
     lidar_points_per_frame: int = 4000

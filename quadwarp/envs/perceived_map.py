@@ -10,10 +10,11 @@
 3. every ``lidar_every`` policy steps (10 Hz LiDAR at a 50 Hz policy: every 5th step) one LiDAR frame of every world
    is cast, jittered (pose error) and accumulated; worlds in ``reset_mask`` get a frame at once, whatever the
    phase, so a fresh episode never starts on an empty map;
-4. the occupancy grid is cropped at the current pose and the compressor (eval mode, ``torch.no_grad``) predicts the
-   3 layers relative to ``z_ref``; ``update`` returns them in world z (N, layers, nx, ny), like
-   ``MultiLayerMap``, so the env's latency buffer and ``observations.height_map`` (relative to the base) apply as
-   for the ground truth.
+4. the occupancy grid is cropped at the current pose and the compressor predicts the 3 layers relative to
+   ``z_ref`` through ``perception.inference.FastCompressor`` (BatchNorm folded, channels_last, bf16 on CUDA by
+   default, and on CUDA a CUDA graph reading the crop buffer in place); ``update`` returns them in world z
+   (N, layers, nx, ny), like ``MultiLayerMap``, so the env's latency buffer and ``observations.height_map``
+   (relative to the base) apply as for the ground truth.
 
 The voxel map is read at the policy rate at the current pose (as an onboard mapping module does with odometry);
 only the LiDAR part runs at its own rate. The step counter is global (LiDAR phase is not tied to episodes).
@@ -30,6 +31,7 @@ import warp as wp
 
 from ..kernels.layers import MapSpec
 from ..kernels.scene_buffers import DeviceScene
+from ..perception.inference import PRECISIONS
 from ..perception.lidar import Lidar, LidarSpec
 from ..perception.occupancy import OccupancyMapper, OccupancySpec, map_origin_kernel, pose_jitter_kernel
 from .observations import quat_yaw
@@ -68,6 +70,9 @@ def check_map_config(map_cfg, prefix: str = "env.map") -> None:
         raise ValueError(f"{prefix}.source: expected one of {SOURCES}, got {map_cfg.source!r}")
     if map_cfg.source != "compressor":
         return
+    if map_cfg.compressor_precision not in PRECISIONS:
+        raise ValueError(f"{prefix}.compressor_precision: expected one of {PRECISIONS}, "
+                         f"got {map_cfg.compressor_precision!r}")
     ckpt = map_cfg.compressor_checkpoint
     if not ckpt:
         raise ValueError(f"{prefix}.source is 'compressor' but {prefix}.compressor_checkpoint is not set "
@@ -89,8 +94,10 @@ class PerceivedMap:
 
     def __init__(self, scene: DeviceScene, num_envs: int, checkpoint: str | os.PathLike, map_spec: MapSpec,
                  step_dt: float, lidar_rate_hz: float = 10.0, lidar: LidarSpec | None = None,
-                 occupancy: OccupancySpec | None = None, seed: int = 0, key: str = "env.map"):
+                 occupancy: OccupancySpec | None = None, seed: int = 0, key: str = "env.map",
+                 precision: str = "auto", cuda_graph: bool = True):
         from ..perception.compressor import load_compressor
+        from ..perception.inference import FastCompressor
 
         occ = occupancy or OccupancySpec()
         if (map_spec.nx, map_spec.ny) != (occ.nx, occ.ny) or not math.isclose(map_spec.resolution, occ.resolution,
@@ -107,10 +114,10 @@ class PerceivedMap:
         self.lidar_every = lidar_every_steps(lidar_rate_hz, step_dt)
         """Policy steps between LiDAR frames."""
         self.model = load_compressor(checkpoint, str(self.torch_device))
-        self.model.eval()
+        """The compressor as trained (eval mode, frozen); ``update`` runs ``compressor``, its fast copy."""
         for p in self.model.parameters():
             p.requires_grad_(False)
-        bins, layers = self.model.enc1[0].in_channels, self.model.head.out_channels
+        bins, layers = self.model.bins, self.model.layers
         if bins != occ.bins or layers != map_spec.layers:
             raise ValueError(f"{key}.compressor_checkpoint: model maps {bins} bins to {layers} layers, the env needs "
                              f"{occ.bins} bins to {map_spec.layers} layers ({key}.layers)")
@@ -136,6 +143,10 @@ class PerceivedMap:
         """The last cropped occupancy grids (a view). Shape: (N, bins, nx, ny) uint8."""
         self.out = torch.zeros(n, layers, occ.nx, occ.ny, dtype=torch.float32, device=tdev)
         """The last predicted layers, world z [m]. Shape: (N, layers, nx, ny)."""
+        self.compressor = FastCompressor(self.model, tdev, precision)
+        """The inference path (``precision`` "auto": bf16 on CUDA, fp32 on CPU)."""
+        if cuda_graph:
+            self.compressor.capture(self.occupancy)  # the crop writes this buffer in place: no copy per step
         self._sigma = wp.vec4(occ.jitter_xy_m, occ.jitter_xy_m, occ.jitter_z_m, occ.jitter_yaw_rad)
         self._initialised = False
 
@@ -146,7 +157,8 @@ class PerceivedMap:
         check_map_config(map_cfg, key)
         spec = MapSpec(tuple(map_cfg.size), map_cfg.resolution, map_cfg.layers)
         return cls(scene, num_envs, map_cfg.compressor_checkpoint, spec, step_dt, map_cfg.lidar_rate_hz,
-                   LidarSpec(points_per_frame=int(map_cfg.lidar_points_per_frame)), seed=seed, key=key)
+                   LidarSpec(points_per_frame=int(map_cfg.lidar_points_per_frame)), seed=seed, key=key,
+                   precision=map_cfg.compressor_precision, cuda_graph=map_cfg.compressor_cuda_graph)
 
     @torch.no_grad()
     def update(self, base_pos: torch.Tensor, base_quat: torch.Tensor, reset_mask: torch.Tensor | None = None,
@@ -202,7 +214,7 @@ class PerceivedMap:
 
         # crop at the current pose and compress
         m.crop()
-        pred = self.model(self.occupancy)
+        pred = self.compressor(self.occupancy)
         torch.add(pred, self._z_ref_t[:, None, None, None], out=self.out)
         return self.out
 

@@ -2,8 +2,9 @@
 
 Flow: ``Lidar`` (rays of a MID360-like pattern, cast on a scene) -> ``OccupancyMapper`` (world-aligned voxel
 map around each robot, pose jitter, crop to the robot-centred heading-aligned input grid) -> ``augment``
-(random clearing, Gaussian and impulsive noise) -> ``TerrainCompressor`` (UNet-like, occupancy -> 3 layers).
-Torch is imported only by ``augment`` and ``compressor``.
+(random clearing, Gaussian and impulsive noise) -> ``TerrainCompressor`` (UNet-like, occupancy -> 3 layers),
+run for inference by ``inference.FastCompressor``. Torch is imported only by ``augment``, ``compressor`` and
+``inference``.
 """
 
 from .lidar import Lidar, LidarSpec

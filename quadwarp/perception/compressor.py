@@ -3,17 +3,18 @@
 ``train(cfg)`` fits it with an L1 loss (AdamW, cosine LR, occupancy augmentation) and writes
 ``runs/compressor/<time>/`` (config.json, metrics.csv, last.pt, best.pt; checkpoints load with
 ``torch.load(weights_only=True)``). ``evaluate(checkpoint, data_dir)`` reports MAE per layer and overall on
-both splits, MAE on cells the sensor never hit, and inference time for 4096 grids.
+both splits, MAE on cells the sensor never hit, and inference time for 4096 grids, through the fast inference
+path of ``inference.FastCompressor`` (folded BatchNorm, channels_last, bf16, CUDA graph).
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
 import math
 import os
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from torch.nn import functional as F
 from ..fileio import atomic_torch_save
 from .augment import AugmentConfig, augment
 from .dataset import load_split
+from .inference import FastCompressor, inference_ms, resolve_precision
 
 
 def _block(cin: int, cout: int) -> nn.Sequential:
@@ -31,14 +33,33 @@ def _block(cin: int, cout: int) -> nn.Sequential:
                          nn.Conv2d(cout, cout, 3, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
 
 
+STEMS = ("none", "1x1")
+"""First layer of ``TerrainCompressor``: "none" (the first 3x3 block reads the bins) or "1x1" (a 1x1 conv compresses
+the bins to ``width`` channels before it)."""
+
+
 class TerrainCompressor(nn.Module):
     """UNet-like net, two downsamplings (20 x 10 -> 10 x 5 -> 5 x 3): occupancy (B, bins, nx, ny) -> (B, layers, nx, ny)
-    heights relative to z_ref [m]."""
+    heights relative to z_ref [m].
 
-    def __init__(self, bins: int = 100, layers: int = 3, width: int = 64, height_prior: float = 1.0):
+    ``stem="1x1"`` puts a 1x1 conv + BN + ReLU (bins -> width) before the first 3x3 block, so the first 3x3 conv
+    reads ``width`` channels instead of the bins: per cell ``bins * w + 9 * w * w`` instead of ``9 * bins * w``
+    multiply-adds. ``stem="none"`` is the original net (the shipped checkpoint's)."""
+
+    def __init__(self, bins: int = 100, layers: int = 3, width: int = 64, height_prior: float = 1.0,
+                 stem: str = "none"):
         super().__init__()
+        if stem not in STEMS:
+            raise ValueError(f"stem must be one of {STEMS}, got {stem!r}")
+        if min(bins, layers, width) < 1:
+            raise ValueError(f"bins, layers and width must be >= 1, got {bins}, {layers}, {width}")
+        self.config = {"bins": bins, "layers": layers, "width": width, "height_prior": height_prior, "stem": stem}
+        """Constructor arguments."""
+        self.bins, self.layers = bins, layers
         w = width
-        self.enc1 = _block(bins, w)
+        self.stem = None if stem == "none" else nn.Sequential(
+            nn.Conv2d(bins, w, 1, bias=False), nn.BatchNorm2d(w), nn.ReLU(inplace=True))
+        self.enc1 = _block(bins if self.stem is None else w, w)
         self.enc2 = _block(w, 2 * w)
         self.enc3 = _block(2 * w, 4 * w)
         self.dec2 = _block(4 * w + 2 * w, 2 * w)
@@ -48,7 +69,10 @@ class TerrainCompressor(nn.Module):
         nn.init.constant_(self.head.bias, height_prior)  # start at the nominal ground height
 
     def forward(self, occ: torch.Tensor) -> torch.Tensor:
-        x1 = self.enc1(occ.float())
+        x = occ.to(self.head.weight.dtype)  # 0/1 grids in the weights' dtype (a bf16 copy takes bf16 directly)
+        if self.stem is not None:
+            x = self.stem(x)
+        x1 = self.enc1(x)
         x2 = self.enc2(F.max_pool2d(x1, 2, ceil_mode=True))
         x3 = self.enc3(F.max_pool2d(x2, 2, ceil_mode=True))
         y2 = self.dec2(torch.cat([F.interpolate(x3, size=x2.shape[-2:], mode="nearest"), x2], 1))
@@ -74,6 +98,8 @@ class TrainConfig:
     """AdamW weight decay."""
     width: int = 64
     """Channels of the first UNet level."""
+    stem: str = "none"
+    """First layer: "none" (3x3 block from the bins, the shipped net) or "1x1" (1x1 conv bins -> width first)."""
     device: str = "cpu"
     """Torch device: cpu or cuda."""
     seed: int = 0
@@ -94,27 +120,18 @@ def _to_device(data: dict, device: torch.device) -> dict[str, torch.Tensor]:
     return {k: torch.from_numpy(v).to(device) for k, v in data.items()}
 
 
-
-
-def precision_context(device: torch.device, precision: str):
-    """Autocast for ``precision`` "bf16" (CUDA or CPU), or nothing for "fp32"."""
-    if precision not in ("fp32", "bf16"):
-        raise ValueError(f"precision must be fp32 or bf16, got {precision!r}")
-    if precision == "fp32":
-        return contextlib.nullcontext()
-    return torch.autocast(device_type=device.type, dtype=torch.bfloat16)
-
-
 @torch.no_grad()
-def _errors(model: nn.Module, data: dict[str, torch.Tensor], batch: int = 4096, precision: str = "fp32"
+def _errors(predict: Callable[[torch.Tensor], torch.Tensor], data: dict[str, torch.Tensor], batch: int = 4096
             ) -> dict[str, float]:
-    model.eval()
+    """MAE [m] per layer, overall and on hidden cells of ``predict`` (a model, put in eval mode, or a
+    ``FastCompressor``) over ``data`` in batches of ``batch``."""
+    if isinstance(predict, nn.Module):
+        predict.eval()
     n = data["occupancy"].shape[0]
     err_sum = torch.zeros(data["maps"].shape[1], device=data["maps"].device, dtype=torch.float64)
     hid_sum, hid_n = 0.0, 0
     for i in range(0, n, batch):
-        with precision_context(data["maps"].device, precision):
-            pred = model(data["occupancy"][i:i + batch])
+        pred = predict(data["occupancy"][i:i + batch])
         e = (pred.float() - data["maps"][i:i + batch]).abs()
         err_sum += e.sum(dim=(0, 2, 3)).double()
         hidden = data["visible"][i:i + batch] == 0
@@ -131,12 +148,14 @@ def _errors(model: nn.Module, data: dict[str, torch.Tensor], batch: int = 4096, 
 
 def train(cfg: TrainConfig, log=print) -> Path:
     """Train a compressor on ``cfg.data``; returns the run directory."""
+    if cfg.stem not in STEMS:
+        raise ValueError(f"stem must be one of {STEMS}, got {cfg.stem!r}")
     device = _torch_device(cfg.device)
     torch.manual_seed(cfg.seed)
     tr = _to_device(load_split(cfg.data, "train"), device)
     te = _to_device(load_split(cfg.data, "test"), device)
     bins = tr["occupancy"].shape[1]
-    model_cfg = {"bins": bins, "layers": tr["maps"].shape[1], "width": cfg.width}
+    model_cfg = {"bins": bins, "layers": tr["maps"].shape[1], "width": cfg.width, "stem": cfg.stem}
     model = TerrainCompressor(**model_cfg).to(device)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     n = tr["occupancy"].shape[0]
@@ -156,7 +175,7 @@ def train(cfg: TrainConfig, log=print) -> Path:
         for epoch in range(1, cfg.epochs + 1):
             model.train()
             perm = torch.randperm(n, generator=gen, device=device)
-            loss_sum = 0.0
+            loss_sum = torch.zeros((), dtype=torch.float64, device=device)  # summed on the device: no sync a step
             for i in range(0, n, cfg.batch_size):
                 idx = perm[i:i + cfg.batch_size]
                 occ = tr["occupancy"][idx]
@@ -168,9 +187,9 @@ def train(cfg: TrainConfig, log=print) -> Path:
                 opt.step()
                 sched.step()
                 step += 1
-                loss_sum += float(loss.detach()) * len(idx)
+                loss_sum += loss.detach().double() * len(idx)
             metrics = _errors(model, te)
-            row = [epoch, step, loss_sum / n, metrics["mae"], metrics["mae_hidden"], sched.get_last_lr()[0],
+            row = [epoch, step, float(loss_sum) / n, metrics["mae"], metrics["mae_hidden"], sched.get_last_lr()[0],
                    time.time() - t0]
             writer.writerow(row)
             fcsv.flush()
@@ -186,44 +205,59 @@ def train(cfg: TrainConfig, log=print) -> Path:
 
 
 def load_compressor(checkpoint: str | os.PathLike, device: str = "cpu") -> TerrainCompressor:
-    """A compressor in eval mode from a checkpoint written by ``train``."""
+    """A compressor in eval mode from a checkpoint written by ``train`` (its ``model_cfg`` holds the constructor
+    arguments; checkpoints from before ``stem`` existed get the default, "none")."""
     ckpt = torch.load(checkpoint, map_location=device, weights_only=True)
     model = TerrainCompressor(**ckpt["model_cfg"]).to(device)
     model.load_state_dict(ckpt["model"])
     return model.eval()
 
 
-@torch.no_grad()
-def inference_ms(model: nn.Module, bins: int, nx: int, ny: int, device: torch.device, batch: int = 4096,
-                 repeats: int = 10, precision: str = "fp32") -> float:
-    """Mean time [ms] of one forward pass over ``batch`` uint8 grids (synchronised on CUDA)."""
-    x = (torch.rand(batch, bins, nx, ny, device=device) < 0.02).to(torch.uint8)
-    sync = torch.cuda.synchronize if device.type == "cuda" else (lambda: None)
-    with precision_context(device, precision):
-        for _ in range(3):
-            model(x)
-        sync()
-        t = time.perf_counter()
-        for _ in range(repeats):
-            model(x)
-        sync()
-    return (time.perf_counter() - t) / repeats * 1e3
+def _precisions(precision: str | Sequence[str] | None, device: torch.device) -> list[str]:
+    if precision is None:  # on CUDA both, the deployed one (bf16) first
+        return ["bf16", "fp32"] if device.type == "cuda" else ["fp32"]
+    names = [precision] if isinstance(precision, str) else list(precision)
+    if not names:
+        raise ValueError("precision: expected at least one of fp32, bf16, auto")
+    return list(dict.fromkeys(resolve_precision(p, device) for p in names))
 
 
 def evaluate(checkpoint: str | os.PathLike, data_dir: str | os.PathLike, device: str = "cpu",
-             timing_batch: int = 4096, precision: str = "fp32") -> dict:
+             timing_batch: int = 4096, precision: str | Sequence[str] | None = None, cuda_graph: bool = True,
+             channels_last: bool = True, log=print) -> dict:
     """MAE [m] per layer and overall on train and test, MAE on cells hidden from the sensor, and the inference
-    time of one batch of ``timing_batch`` grids (key ``inference_ms_<timing_batch>``)."""
+    time [ms] of one batch of ``timing_batch`` grids, for each precision (default: bf16 and fp32 on CUDA, fp32 on
+    CPU), errors and time through the same ``FastCompressor`` path.
+
+    ``by_precision`` holds each precision's errors, time (``inference_ms``; ``inference_ms_no_graph`` too when a
+    CUDA graph was captured for ``timing_batch``) and optimizations; the top-level ``train``, ``test``,
+    ``inference_ms_<timing_batch>`` and ``optimizations`` repeat the first precision's. ``plain_fp32_inference_ms_<b>``
+    times the model as trained (eval mode, nothing folded, NCHW, fp32 (TF32 convs on CUDA, torch's default), timed
+    before cudnn.benchmark is switched on), the path of earlier evaluations, for comparison."""
     dev = _torch_device(device)
+    precisions = _precisions(precision, dev)
     splits = {split: load_split(data_dir, split) for split in ("train", "test")}  # a bad dataset fails first
     model = load_compressor(checkpoint, str(dev))
-    out: dict = {"checkpoint": str(checkpoint), "data": str(data_dir), "device": str(dev)}
-    shape = None
-    for split, arrays in splits.items():
-        data = _to_device(arrays, dev)
-        shape = data["occupancy"].shape[1:]
-        out[split] = {"count": int(data["occupancy"].shape[0]), **_errors(model, data, precision=precision)}
-    out["timing_batch"], out["precision"] = timing_batch, precision
-    out[f"inference_ms_{timing_batch}"] = inference_ms(model, *shape, device=dev, batch=timing_batch,
-                                                       repeats=10 if dev.type == "cuda" else 2, precision=precision)
-    return out
+    data = {split: _to_device(arrays, dev) for split, arrays in splits.items()}
+    x = (torch.rand(timing_batch, *data["test"]["occupancy"].shape[1:], device=dev) < 0.02).to(torch.uint8)
+    repeats = 50 if dev.type == "cuda" else 2
+    plain_ms = inference_ms(model, x, repeats)  # first, before FastCompressor turns cudnn.benchmark on
+    by: dict[str, dict] = {}
+    for p in precisions:
+        fast = FastCompressor(model, dev, p, channels_last=channels_last)
+        eager_ms = inference_ms(fast.eager, x, repeats)
+        if cuda_graph:
+            fast.capture(x, log)  # x is the graph's input; full error batches are copied into it and replayed
+        res = {split: {"count": int(d["occupancy"].shape[0]), **_errors(fast, d, batch=timing_batch)}
+               for split, d in data.items()}
+        res["inference_ms"] = inference_ms(fast, x, repeats)
+        if fast.graph is not None:
+            res["inference_ms_no_graph"] = eager_ms
+        res["optimizations"] = fast.optimizations()
+        by[p] = res
+    first = by[precisions[0]]
+    return {"checkpoint": str(checkpoint), "data": str(data_dir), "device": str(dev), "model_cfg": model.config,
+            "parameters": sum(t.numel() for t in model.parameters()), "timing_batch": timing_batch,
+            "precision": precisions[0], "train": first["train"], "test": first["test"],
+            f"inference_ms_{timing_batch}": first["inference_ms"], "optimizations": first["optimizations"],
+            f"plain_fp32_inference_ms_{timing_batch}": plain_ms, "by_precision": by}
