@@ -41,15 +41,20 @@ def test_captured_is_eager_when_disabled():
 @pytest.mark.slow
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graphs need a GPU")
 def test_graph_step_matches_eager_step_on_gpu():
+    """24 steps with a NaN world at step 12 (so the graphs replay across a reset). The window is short on purpose:
+    MuJoCo Warp's GPU contacts are not bitwise reproducible, and two *eager* runs of the 60-step reference rollout
+    already part after ~30 steps of its large random actions (measured on an H200: first difference > 1e-3 at
+    step 33), so a longer comparison would test the physics' determinism, not the graphs."""
     spec = importlib.util.spec_from_file_location("make_env_step_reference", DATA / "make_env_step_reference.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     envs: list = []
-    eager = mod.rollout(device="cuda:0", overrides=("env.cuda_graph=false",))
-    graph = mod.rollout(device="cuda:0", overrides=("env.cuda_graph=true",), env_out=envs)
+    kw = dict(steps=24, nan_step=12, device="cuda:0")
+    eager = mod.rollout(overrides=("env.cuda_graph=false",), **kw)
+    graph = mod.rollout(overrides=("env.cuda_graph=true",), env_out=envs, **kw)
     env = envs[0]
     assert all(g.graph is not None for g in (env._g_actions, env._g_check, env._g_state, env._g_rewards,
                                              env._g_observe))
     assert int(graph["nan_resets"]) == int(eager["nan_resets"]) == 1
-    for k in eager:  # the physics' contact order may differ between runs on a GPU: a tolerance, not bitwise
+    for k in eager:
         np.testing.assert_allclose(graph[k], eager[k], rtol=0, atol=1e-3, err_msg=k)

@@ -28,10 +28,10 @@ OVERRIDES = ["env.num_envs=2", "env.terrain.rows=2", "env.terrain.cols_per_kind=
 KEYS = ("reward", "policy", "critic", "map", "terminated", "truncated", "done")
 
 
-def rollout(steps: int = STEPS, device: str = "cpu", overrides: tuple[str, ...] = (), env_out: list | None = None
-            ) -> dict[str, np.ndarray]:
-    """The recorded quantities of the seeded rollout (on ``device``, with extra config ``overrides``); the env is
-    appended to ``env_out`` when given."""
+def rollout(steps: int = STEPS, device: str = "cpu", overrides: tuple[str, ...] = (), env_out: list | None = None,
+            nan_step: int = NAN_STEP) -> dict[str, np.ndarray]:
+    """The recorded quantities of the seeded rollout (on ``device``, with extra config ``overrides``, world 0 made
+    non-finite before step ``nan_step``); the env is appended to ``env_out`` when given."""
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.train import resolve
 
@@ -44,7 +44,7 @@ def rollout(steps: int = STEPS, device: str = "cpu", overrides: tuple[str, ...] 
     rec = {k: [] for k in KEYS}
     rec["reset_policy"] = []
     for i in range(steps):
-        if i == NAN_STEP:  # a non-finite world: reset inside _step (the NaN path)
+        if i == nan_step:  # a non-finite world: reset inside _step (the NaN path)
             env.sim.joint_vel[0, 3] = float("nan")
         # large actions so that robots fall and worlds reset inside the window
         td.set("action", 3.0 * (2.0 * torch.rand(2, 12, generator=g) - 1.0).to(env.device))
