@@ -2,11 +2,15 @@
 
 The shipped terrain compressor (``checkpoints/compressor/``) turns each robot's simulated LiDAR occupancy grid
 into the 3-layer map a real robot would see; the recording holds grids, predictions and ground truth.
-Until trained policies are shipped, the robots are driven by a greedy danger-aware walker: each step it
+Until a navigation policy is shipped, the robots are driven by a greedy danger-aware walker: each step it
 scores a fan of candidate headings with the danger kernel (eq. 6-7) at a look-ahead pose and walks the
 safest heading that still makes progress to the goal, at ground height read from the 3-layer map. Each step
 also computes every robot's 3-layer policy map and nearest obstacles (KD-tree), as the policies will see them.
 Writes ``scene.json``, ``recording.npz`` and ``summary.json`` (all atomically) to the output folder.
+
+Then the shipped walking policy (``checkpoints/walk/``, PPO on the GPU) walks in Newton physics on its training
+curriculum (rough ground, slopes, stairs), tracking random velocity commands: ``walk/recording.npz`` beside a
+``walk/scene.json``, and its tracking error and fall rate in the summary.
 """
 
 from __future__ import annotations
@@ -41,9 +45,16 @@ class DemoConfig:
     """Output folder."""
     compressor: str | None = "auto"
     """Terrain-compressor checkpoint; "auto" takes the shipped one if present, None turns it off."""
+    walk_robots: int = 4
+    """Robots of the walking-policy part."""
+    walk_steps: int = 500
+    """Policy steps (50 Hz) of the walking-policy part; 0 skips it (as does a missing checkpoint)."""
 
 
 SHIPPED_COMPRESSOR = Path(__file__).resolve().parents[1] / "checkpoints" / "compressor" / "compressor_w64.pt"
+SHIPPED_WALK = Path(__file__).resolve().parents[1] / "checkpoints" / "walk" / "policy.pt"
+WALK_TERRAIN = ("env.terrain.rows=3", "env.terrain.cols_per_kind=1", "env.curriculum.max_init_level=2")
+"""The walking part's terrain: 3 difficulty rows of each training kind (a small height field for the CPU)."""
 BASE_ABOVE_GROUND_M = 0.32
 HEADINGS = np.deg2rad(np.linspace(-75.0, 75.0, 11)).astype(np.float32)
 LOOKAHEAD_M = 0.4
@@ -161,7 +172,7 @@ def run_demo(cfg: DemoConfig, log=print) -> dict:
     progress = start_dist - np.linalg.norm(goal - pos, axis=1)
     summary = {
         "robots": b, "steps": cfg.steps, "device": dev, "scene": scene.summary()["boxes_by_type"],
-        "controller": "greedy danger-aware walker (no trained policy shipped yet)",
+        "controller": "greedy danger-aware walker (no navigation policy shipped yet)",
         "goals_reached": int(reached.sum()), "mean_goal_distance_m": float(start_dist.mean()),
         "mean_progress_m": float(progress.mean()),
         "mean_p_danger": float(p_danger.mean()), "mean_neighbours": float(neighbours.mean()),
@@ -186,9 +197,35 @@ def run_demo(cfg: DemoConfig, log=print) -> dict:
         extras={"neighbours": neighbours, "reached_step": reached_step},
         meta={"controller": summary["controller"], "config": asdict(cfg)},
     ), out / "recording.npz")
+    summary["walk"] = run_walk(cfg, out / "walk", log)
+    if summary["walk"] is not None:
+        summary["files"].append("walk/recording.npz")
     write_bytes_atomic(out / "summary.json", json.dumps(summary, indent=2).encode())
     log(f"[demo] wrote {out}/scene.json, recording.npz, summary.json")
     return summary
+
+
+def run_walk(cfg: DemoConfig, out: Path, log=print) -> dict | None:
+    """The shipped walking policy in Newton physics (``quadwarp play`` of ``checkpoints/walk``) with a recording in
+    ``out``; its statistics, or None when skipped."""
+    if cfg.walk_steps <= 0 or cfg.walk_robots <= 0:
+        return None
+    if not SHIPPED_WALK.is_file():
+        log(f"[demo] no walking policy at {SHIPPED_WALK}: skipping the walking part")
+        return None
+    from .learn.train import play
+
+    log(f"[demo] walking policy: {cfg.walk_robots} robots, {cfg.walk_steps} steps in Newton physics on "
+        f"{cfg.device} (the first run compiles the physics kernels: minutes)")
+    t0 = time.perf_counter()
+    stats = play(SHIPPED_WALK.parent, num_envs=cfg.walk_robots, steps=cfg.walk_steps, device=cfg.device,
+                 checkpoint=SHIPPED_WALK, overrides=list(WALK_TERRAIN), record=out / "recording.npz")
+    stats = {k: stats[k] for k in ("mean_lin_vel_error_mps", "fall_rate", "episodes_ended", "by_kind")}
+    stats["wall_s"] = round(time.perf_counter() - t0, 2)
+    log(f"[demo] walking policy: mean velocity error {stats['mean_lin_vel_error_mps']:.2f} m/s, fall rate "
+        f"{stats['fall_rate']:.2f} over {stats['episodes_ended']} finished episodes; replay: quadwarp view "
+        f"{out / 'recording.npz'}")
+    return stats
 
 
 def _section_of(sections: np.ndarray, xy: np.ndarray) -> int:

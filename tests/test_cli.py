@@ -76,7 +76,8 @@ def test_bench_maps_prints_json(capsys):
 
 
 def test_demo_headless(tmp_path, capsys):
-    assert main(["demo", "--headless", "--robots", "3", "--steps", "40", "--out", str(tmp_path)]) == 0
+    assert main(["demo", "--headless", "--robots", "3", "--steps", "40", "--walk-steps", "0",
+                 "--out", str(tmp_path)]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["robots"] == 3 and summary["mean_progress_m"] > 0.3
     from quadwarp.recording import load_recording
@@ -85,7 +86,20 @@ def test_demo_headless(tmp_path, capsys):
     assert rec.poses.shape == (40, 3, 4) and rec.maps.shape == (40, 1, 3, 20, 10)
 
 
+@pytest.mark.slow
+def test_demo_walks_the_shipped_policy_in_physics(tmp_path):
+    assert main(["demo", "--headless", "--robots", "2", "--steps", "5", "--walk-robots", "2", "--walk-steps", "15",
+                 "--out", str(tmp_path)]) == 0
+    walk = json.loads((tmp_path / "summary.json").read_text())["walk"]
+    assert walk["mean_lin_vel_error_mps"] >= 0 and 0 <= walk["fall_rate"] <= 1
+    from quadwarp.recording import load_recording
+
+    rec = load_recording(tmp_path / "walk" / "recording.npz")
+    assert rec.poses.shape == (15, 2, 7) and rec.load_scene().heightfield.shape[0] > 10
+
+
 def test_demo_serves_the_viewer(tmp_path):
-    r = run_cli("demo", "--robots", "2", "--steps", "5", "--out", str(tmp_path), "--port", "0", "--exit-after", "1")
+    r = run_cli("demo", "--robots", "2", "--steps", "5", "--walk-steps", "0", "--out", str(tmp_path), "--port", "0",
+                "--exit-after", "1")
     assert r.returncode == 0, r.stderr
     assert "viewer at http://127.0.0.1:" in r.stdout

@@ -153,6 +153,11 @@ def test_specs_shapes_and_standing_height(env):
     from torchrl.envs.utils import check_env_specs
 
     check_env_specs(env)
+    from mujoco_warp import OverflowType
+
+    # iteration-cap printfs are off, the other overflow warnings (contacts, constraints) are kept
+    flags = int(env.sim.solver.mjw_model.opt.warn_overflow)
+    assert not flags & int(OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS) and flags & int(OverflowType.NEFC)
     td = env.reset()
     assert td["policy"].shape == (2, 45) and td["critic"].shape == (2, 48) and td["map"].shape == (2, 3, 20, 10)
     assert td["policy"].dtype == torch.float32 and td["done"].dtype == torch.bool

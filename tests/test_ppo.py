@@ -361,3 +361,13 @@ def test_init_from_takes_networks_and_counts_not_optimizer(tmp_path):
     assert b.iteration == 3
     with pytest.raises(FileNotFoundError, match="ppo.init_from"):
         PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "c", init_from=str(tmp_path / "missing.pt")))
+
+
+def test_curve_limits_clip_rare_outliers_only():
+    from quadwarp.learn.curves import robust_limits
+
+    smooth = [float(i) for i in range(100)]
+    assert robust_limits(smooth) is None  # nothing to clip
+    spiky = smooth[:50] + [-5e9] + smooth[51:]
+    lo, hi = robust_limits(spiky)
+    assert -5e9 < lo < 0.0 and 99.0 < hi < 300.0

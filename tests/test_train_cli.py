@@ -28,6 +28,11 @@ def test_train_with_live_viewer_then_play_with_recording(tmp_path, capsys):
                  *TINY]) == 0
     stats = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert stats["steps"] == 12 and 0.0 <= stats["fall_rate"] <= 1.0 and stats["mean_lin_vel_error_mps"] >= 0
+    by_kind = stats["by_kind"]  # the 2 robots start in the first two columns: flat and rough
+    assert [k for k, v in by_kind.items() if v["robots"]] == ["flat", "rough"]
+    assert sum(v["episodes_ended"] for v in by_kind.values()) == stats["episodes_ended"]
+    mean_err = sum(v["mean_lin_vel_error_mps"] * v["robots"] for v in by_kind.values()) / 2
+    assert abs(mean_err - stats["mean_lin_vel_error_mps"]) < 1e-4
     from quadwarp.recording import load_recording
 
     r = load_recording(rec)

@@ -19,6 +19,10 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="terrain seed (default: 0)")
     p.add_argument("--difficulty", type=unit_float, default=0.5, help="terrain difficulty in [0, 1] (default: 0.5)")
     p.add_argument("--out", default="runs/demo", help="output folder (default: runs/demo)")
+    p.add_argument("--walk-robots", type=positive_int, default=4,
+                   help="robots of the walking-policy part (default: 4)")
+    p.add_argument("--walk-steps", type=int, default=500,
+                   help="policy steps of the shipped walking policy in Newton physics; 0 skips it (default: 500)")
     p.add_argument("--headless", action="store_true",
                    help="write the recording and summary only; without it the browser viewer serves them afterwards")
     p.add_argument("--host", default="127.0.0.1", help="viewer address (default: 127.0.0.1, this machine only)")
@@ -34,10 +38,10 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from ..demo import DemoConfig, run_demo
 
     cfg = DemoConfig(robots=args.robots, steps=args.steps, seed=args.seed, difficulty=args.difficulty,
-                     device=device, out=args.out)
+                     device=device, out=args.out, walk_robots=args.walk_robots, walk_steps=args.walk_steps)
     summary = run_demo(cfg)
     print(json.dumps({k: summary[k] for k in ("robots", "steps", "goals_reached", "mean_progress_m",
-                                               "perception_steps_per_s", "wall_s")}), flush=True)
+                                               "perception_steps_per_s", "wall_s", "walk")}), flush=True)
     if args.headless:
         return 0
     from ..viewer.app import Viewer

@@ -5,7 +5,23 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-DEFAULT_COLUMNS = ("mean_return", "mean_episode_length", "steps_per_s", "env/terrain_level")
+DEFAULT_COLUMNS = ("mean_return", "mean_episode_length", "env/episode/rew_track_lin_vel_xy", "env/terrain_level",
+                   "steps_per_s")
+
+
+def robust_limits(values: list[float], q: float = 0.05) -> tuple[float, float] | None:
+    """y-limits: the ``q``..``1 - q`` quantiles of the finite values widened by twice their spread, or None when every value
+    fits inside them anyway (a few outliers, e.g. an episode whose physics blew up, must not flatten the curve)."""
+    import numpy as np
+
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size < 20:
+        return None
+    lo, hi = np.quantile(v, [q, 1.0 - q])
+    pad = 2.0 * (hi - lo) or 1.0
+    lo, hi = lo - pad, hi + pad
+    return None if v.min() >= lo and v.max() <= hi else (float(lo), float(hi))
 
 
 def read_metrics(run: str | Path) -> dict[str, list[float]]:
@@ -41,7 +57,17 @@ def plot_curves(run: str | Path, out: str | Path | None = None, columns: tuple[s
     fig, axes = plt.subplots(1, len(shown), figsize=(4.2 * len(shown), 3.2), squeeze=False)
     for ax, name in zip(axes[0], shown):
         ax.plot(x, cols[name], lw=1.5)
-        ax.set_title(name, fontsize=10)
+        title = name
+        lim = robust_limits(cols[name])
+        if lim is not None:  # outliers clipped to the frame, marked and counted in the title
+            import numpy as np
+
+            y = np.asarray(cols[name], dtype=float)
+            out_idx = np.flatnonzero((y < lim[0]) | (y > lim[1]))
+            ax.plot(np.asarray(x)[out_idx], np.clip(y[out_idx], *lim), "v", color="tab:red", ms=4)
+            ax.set_ylim(*lim)
+            title = f"{name} ({out_idx.size} outliers clipped)"
+        ax.set_title(title, fontsize=10)
         ax.set_xlabel("env steps" if "env_steps" in cols else "iteration")
         ax.grid(alpha=0.3)
     fig.suptitle(str(Path(run).name), fontsize=10)

@@ -94,7 +94,8 @@ def play(run: str | Path, num_envs: int = 64, steps: int = 1000, device: str | N
     streams it to the browser viewer while it runs.
 
     Linear tracking error is |v_xy - c_xy| [m/s] averaged over steps; the fall rate is the fraction of
-    finished episodes that ended in a termination (contact, fall) rather than a time-out.
+    finished episodes that ended in a termination (contact, fall) rather than a time-out. On a curriculum terrain
+    ``by_kind`` gives both per terrain kind of the column each robot starts in.
     """
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -116,13 +117,20 @@ def play(run: str | Path, num_envs: int = 64, steps: int = 1000, device: str | N
     td = env.reset()
     err_sum = torch.zeros((), device=env.device)
     ends = terms = 0
+    tiles = env.tiles or {}
+    kinds = list(dict.fromkeys(tiles.get("kinds", ["all"])))
+    col_kind = torch.tensor([kinds.index(k) for k in tiles.get("kinds", ["all"])], device=env.device)
+    world_kind = col_kind[env.terrain_col.clamp(max=len(col_kind) - 1)]  # (N,) kind of each robot's column
+    per_kind = torch.zeros(3, len(kinds), device=env.device)  # error sum over robot-steps, episodes ended, falls
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(steps):
             td = policy.actor(td)
             out, td = env.step_and_maybe_reset(td)
-            err_sum += (env.base_lin_vel[:, :2] - env.commands[:, :2]).norm(dim=1).mean()
+            err = (env.base_lin_vel[:, :2] - env.commands[:, :2]).norm(dim=1)
+            err_sum += err.mean()
             done = out.get(("next", "done")).reshape(-1)
             term = out.get(("next", "terminated")).reshape(-1)
+            per_kind.index_add_(1, world_kind, torch.stack([err, done.float(), (term & done).float()]))
             ends += int(done.sum())
             terms += int((term & done).sum())
             if recorder is not None:
@@ -138,5 +146,9 @@ def play(run: str | Path, num_envs: int = 64, steps: int = 1000, device: str | N
             "mean_lin_vel_error_mps": float(err_sum / steps), "episodes_ended": ends,
             "fall_rate": terms / ends if ends else 0.0,
             "terrain_level_mean": float(env.terrain_level.float().mean()),
+            "by_kind": {k: {"robots": int(n), "mean_lin_vel_error_mps": e / max(int(n), 1) / steps,
+                            "episodes_ended": int(d), "fall_rate": f / d if d else 0.0}
+                        for k, n, (e, d, f) in zip(kinds, torch.bincount(world_kind, minlength=len(kinds)).tolist(),
+                                                   per_kind.t().tolist())},
             "direction_aware": cfg.env.commands.direction_aware, "terrain": to_dict(cfg)["env"]["terrain"],
             "recording": recorded}

@@ -18,6 +18,7 @@ import newton
 import numpy as np
 import torch
 import warp as wp
+from mujoco_warp import OverflowType
 from newton.sensors import SensorContact
 
 from ..terrain.scene import Scene
@@ -213,6 +214,9 @@ class LocomotionSim:
                 model, solver=cfg.solver, iterations=cfg.iterations, ls_iterations=cfg.ls_iterations,
                 cone=cfg.cone, impratio=cfg.impratio, njmax=cfg.njmax_per_world, nconmax=cfg.nconmax_per_world,
                 use_mujoco_contacts=True)
+            # the solver's iteration caps (cfg.iterations / ls_iterations) are a speed choice, not an error: MuJoCo
+            # Warp's per-world printf for them is off (its other overflow warnings, e.g. contacts, stay on)
+            self.solver.mjw_model.opt.warn_overflow &= ~int(OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS)
             self.state_0, self.state_1, self.control = model.state(), model.state(), model.control()
             newton.eval_fk(model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0)
 
