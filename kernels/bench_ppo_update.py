@@ -16,9 +16,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import torch
-from torch.profiler import ProfilerActivity, profile
-
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
@@ -28,7 +25,7 @@ def main(argv=None) -> None:
     from quadwarp.benchmarks.env import resolve_bench_config
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.ppo import PPOTrainer
-    from quadwarp.profiling import device_synchronizer
+    from quadwarp.profiling import device_synchronizer, top_kernels
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--num-envs", type=int, default=None)
@@ -54,17 +51,8 @@ def main(argv=None) -> None:
         print(json.dumps({"bench": "ppo_update", "device": str(env.device), "num_envs": env.num_envs,
                           "samples": batch.numel(), "minibatches": c.num_learning_epochs * c.num_mini_batches,
                           "update_ms": round(ms, 2), "overrides": args.overrides}), flush=True)
-        cuda = env.device.type == "cuda"
-        acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if cuda else [])
-        with profile(activities=acts) as prof:
-            trainer.update(batch.clone())
-            sync()
-    key = "self_device_time_total" if cuda else "self_cpu_time_total"
-    events = sorted(prof.key_averages(), key=lambda e: getattr(e, key), reverse=True)
-    total = sum(getattr(e, key) for e in events) or 1.0
-    for e in events[:args.top]:
-        print(json.dumps({"kernel": e.key[:120], "ms": round(getattr(e, key) / 1e3, 3),
-                          "share": round(getattr(e, key) / total, 4), "calls": e.count}), flush=True)
+        for row in top_kernels(lambda: trainer.update(batch.clone()), env.device, args.top):
+            print(json.dumps(row), flush=True)
 
 
 if __name__ == "__main__":

@@ -74,3 +74,23 @@ class StageTimer:
     def total_s(self) -> float:
         """Seconds in all stages together."""
         return sum(self.seconds.values())
+
+
+def top_kernels(fn: Callable[[], object], device, top: int = 15) -> list[dict]:
+    """Run ``fn`` once under ``torch.profiler``; its ``top`` most expensive ops by self time on the device (CUDA
+    kernels on a GPU, CPU ops elsewhere): rows of {"kernel", "ms", "share", "calls"}."""
+    import torch
+    from torch.profiler import ProfilerActivity, profile
+
+    cuda = torch.device(device).type == "cuda"
+    sync = device_synchronizer(device) or (lambda: None)
+    acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if cuda else [])
+    sync()
+    with profile(activities=acts) as prof:
+        fn()
+        sync()
+    key = "self_device_time_total" if cuda else "self_cpu_time_total"
+    events = sorted(prof.key_averages(), key=lambda e: getattr(e, key), reverse=True)
+    total = sum(getattr(e, key) for e in events) or 1.0
+    return [{"kernel": e.key[:120], "ms": round(getattr(e, key) / 1e3, 4), "share": round(getattr(e, key) / total, 4),
+             "calls": e.count} for e in events[:top]]

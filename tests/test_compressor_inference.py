@@ -107,6 +107,23 @@ def test_fast_compressor_matches_model(device):
     torch.testing.assert_close(fast(occ[:3]), got[:3], rtol=0, atol=1e-6)  # another batch: eager
 
 
+@pytest.mark.parametrize("device", TORCH_DEVICES)
+@pytest.mark.parametrize("stem", ["none", "1x1"])
+def test_padded_input_channels_change_nothing(device, stem):
+    net = trained_like(stem).to(device)
+    occ = grids(5).to(device)
+    plain = FastCompressor(net, device, precision="fp32")
+    padded = FastCompressor(net, device, precision="fp32", pad_channels=8)
+    assert (padded.in_channels, padded.padded_channels) == (100, 104)
+    assert padded.optimizations()["input_channels"] == 104 and plain.optimizations()["input_channels"] == 100
+    first = next(m for m in padded.model.modules() if isinstance(m, nn.Conv2d))
+    assert first.in_channels == 104 and not first.weight[:, 100:].any()
+    torch.testing.assert_close(padded(occ), plain(occ), rtol=0, atol=1e-5 if device == "cpu" else 2e-2)
+    torch.testing.assert_close(padded(occ[:2]), plain(occ[:2]), rtol=0, atol=1e-5 if device == "cpu" else 2e-2)
+    with pytest.raises(ValueError, match="pad_channels"):
+        FastCompressor(net, device, pad_channels=-1)
+
+
 def test_checkpoint_without_stem_loads(tmp_path):
     torch.manual_seed(0)
     old = TerrainCompressor(width=8)
@@ -148,3 +165,8 @@ def test_bench_compressor_rows(capsys):
     assert [(r["stem"], r["precision"]) for r in rows] == [("none", "fp32"), ("none", "bf16"), ("1x1", "fp32"),
                                                           ("1x1", "bf16")]
     assert all(r["eager_ms"] > 0 and r["gflop"] > 0 and "graph_ms" not in r for r in rows)  # CPU: no graph
+    assert main(["bench", "compressor", "--widths", "8", "--precision", "fp32", "--batch", "4", "--device", "cpu",
+                 "--pad-channels", "0", "8", "--profile", "3"]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.strip().splitlines()]
+    assert [r["optimizations"]["input_channels"] for r in rows] == [100, 104]
+    assert all(len(r["top_kernels"]) == 3 and r["top_kernels"][0]["ms"] >= r["top_kernels"][1]["ms"] for r in rows)

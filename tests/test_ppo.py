@@ -132,6 +132,19 @@ def test_actor_critic_without_map_and_map_encoder_shape():
     torch.testing.assert_close(td["scale"], torch.ones(4, 12))
 
 
+def test_map_encoder_bf16_returns_fp32_features_close_to_fp32():
+    torch.manual_seed(0)
+    full = MapEncoder((3, 20, 10), [8, 16], 16)
+    half = MapEncoder((3, 20, 10), [8, 16], 16, bf16=True)
+    half.load_state_dict(full.state_dict())
+    x = torch.randn(5, 3, 20, 10) * 0.3
+    y = half(x)
+    assert y.dtype == torch.float32 and y.shape == (5, 16)
+    torch.testing.assert_close(y, full(x), rtol=0.05, atol=0.03)
+    y.sum().backward()  # gradients reach the (fp32) weights
+    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in half.parameters())
+
+
 def test_kl_adaptive_learning_rate_direction():
     cfg = PPOConfig()
     assert adapt_learning_rate(1e-3, 0.05, cfg) == pytest.approx(1e-3 / 1.5)

@@ -22,6 +22,8 @@ if [ "${PROFILE:-0}" = 1 ]; then
     env.cuda_graph=$G 2>&1 | tail -25 | tee "$OUT/profile_4096.txt"
 fi
 if [ "${PPO:-0}" = 1 ]; then  # where the PPO update's time goes (the training mark's bottleneck)
-  python kernels/bench_ppo_update.py --num-envs 4096 --device cuda env.cuda_graph=$G 2>&1 | grep '^{' \
-    | tee "$OUT/bench_ppo_update_4096.jsonl"
+  for V in ppo.tf32=true ppo.model.map_bf16=true ppo.model.use_map=false; do
+    python kernels/bench_ppo_update.py --num-envs 4096 --device cuda env.cuda_graph=$G $V 2>&1 | grep '^{' \
+      | tee -a "$OUT/bench_ppo_update_4096.jsonl"
+  done
 fi

@@ -33,9 +33,13 @@ def conv_macs(model: nn.Module, shape: tuple[int, ...]) -> int:
 
 
 def run(widths: list[int], stems: list[str], precisions: list[str], batch: int, device: str,
-        cuda_graph: bool = True, shape: tuple[int, int, int] = (100, 20, 10), log=print) -> Iterator[dict]:
-    """Rows of the benchmark; ``plain_fp32_ms``: the eval-mode model as trained (nothing folded, NCHW; cudnn.benchmark
-    is on from the first ``FastCompressor`` on)."""
+        cuda_graph: bool = True, shape: tuple[int, int, int] = (100, 20, 10), log=print,
+        pad_channels: tuple[int, ...] = (0,), profile_top: int = 0) -> Iterator[dict]:
+    """Rows of the benchmark, one per (stem, width, pad_channels, precision); ``plain_fp32_ms``: the eval-mode model as
+    trained (nothing folded, NCHW; cudnn.benchmark is on from the first ``FastCompressor`` on). ``profile_top`` > 0
+    adds each row's most expensive device kernels of one eager call (``top_kernels``)."""
+    from ..profiling import top_kernels
+
     dev = torch.device(device)
     repeats = 50 if dev.type == "cuda" else 3
     x = (torch.rand(batch, *shape, device=dev) < 0.02).to(torch.uint8)
@@ -47,10 +51,13 @@ def run(widths: list[int], stems: list[str], precisions: list[str], batch: int, 
             common = {"device": name, "stem": stem, "width": width, "batch": batch,
                       "gflop": round(2 * conv_macs(net, shape) * batch / 1e9, 3),
                       "params": sum(p.numel() for p in net.parameters()), "plain_fp32_ms": inference_ms(net, x, repeats)}
-            for precision in precisions:
-                fast = FastCompressor(net, dev, precision)
-                row = {**common, "precision": fast.precision, "eager_ms": inference_ms(fast.eager, x, repeats)}
-                if cuda_graph and fast.capture(x, log):
-                    row["graph_ms"] = inference_ms(fast, x, repeats)
-                row["optimizations"] = fast.optimizations()
-                yield row
+            for pad in pad_channels:
+                for precision in precisions:
+                    fast = FastCompressor(net, dev, precision, pad_channels=pad)
+                    row = {**common, "precision": fast.precision, "eager_ms": inference_ms(fast.eager, x, repeats)}
+                    if profile_top > 0:
+                        row["top_kernels"] = top_kernels(lambda: fast.eager(x), dev, profile_top)
+                    if cuda_graph and fast.capture(x, log):
+                        row["graph_ms"] = inference_ms(fast, x, repeats)
+                    row["optimizations"] = fast.optimizations()
+                    yield row

@@ -49,6 +49,9 @@ class ModelConfig:
     """Size of the map feature vector concatenated with the vector observation."""
     map_clip_m: float = 1.5
     """Map heights (relative to the base, m) are clipped to [-map_clip_m, map_clip_m] and divided by it."""
+    map_bf16: bool = False
+    """Run the map CNN under bf16 autocast (its features are returned in fp32; the MLPs, the action distribution
+    and the losses stay fp32): cheaper convolutions in the PPO update, at bf16 precision for the map features."""
     normalize_obs: bool = True
     """Normalize the vector observations with running mean / std (updated by the trainer)."""
 
@@ -67,9 +70,9 @@ class MapEncoder(nn.Module):
     """CNN from an elevation map (N, layers, H, W) of base-relative heights in m to features (N, out_dim)."""
 
     def __init__(self, map_shape: tuple[int, int, int], channels: list[int], out_dim: int,
-                 clip_m: float = 1.5, activation: str = "elu"):
+                 clip_m: float = 1.5, activation: str = "elu", bf16: bool = False):
         super().__init__()
-        self.clip_m = clip_m
+        self.clip_m, self.bf16 = clip_m, bf16
         layers: list[nn.Module] = []
         in_ch = map_shape[0]
         for i, ch in enumerate(channels):
@@ -86,7 +89,9 @@ class MapEncoder(nn.Module):
         batch = heights.shape[:-3]
         x = heights.reshape(-1, *heights.shape[-3:])
         x = x.clamp(-self.clip_m, self.clip_m) / self.clip_m
-        return self.head(self.conv(x)).reshape(*batch, -1)
+        with torch.autocast(x.device.type, dtype=torch.bfloat16, enabled=self.bf16):
+            y = self.head(self.conv(x))
+        return y.float().reshape(*batch, -1)
 
 
 class ObsEncoder(nn.Module):
@@ -95,8 +100,8 @@ class ObsEncoder(nn.Module):
     def __init__(self, obs_dim: int, map_shape: tuple[int, int, int] | None, cfg: ModelConfig):
         super().__init__()
         self.normalizer = RunningNormalizer(obs_dim) if cfg.normalize_obs else None
-        self.map_encoder = (MapEncoder(map_shape, cfg.map_channels, cfg.map_features, cfg.map_clip_m, cfg.activation)
-                            if map_shape is not None else None)
+        self.map_encoder = (MapEncoder(map_shape, cfg.map_channels, cfg.map_features, cfg.map_clip_m, cfg.activation,
+                                       cfg.map_bf16) if map_shape is not None else None)
         self.out_dim = obs_dim + (cfg.map_features if map_shape is not None else 0)
 
     def forward(self, obs: torch.Tensor, heights: torch.Tensor | None = None) -> torch.Tensor:

@@ -54,13 +54,34 @@ def fold_batchnorm(model: nn.Module) -> nn.Module:
     return fused
 
 
+def pad_first_conv(model: nn.Module, multiple: int) -> tuple[int, int]:
+    """Give ``model``'s first Conv2d zero weights for extra input channels, up to a multiple of ``multiple`` (tensor
+    cores want channel counts in multiples of 8; the 100 height bins are not), in place; its output is unchanged for
+    inputs whose extra channels are 0. Returns (input channels, padded input channels)."""
+    conv = next((m for m in model.modules() if isinstance(m, nn.Conv2d)), None)
+    if conv is None:
+        raise ValueError("pad_first_conv: the model has no Conv2d")
+    cin = conv.in_channels
+    if multiple < 0:
+        raise ValueError(f"pad_channels must be >= 0, got {multiple}")
+    padded = -(-cin // multiple) * multiple if multiple > 1 else cin
+    if padded != cin:
+        if conv.groups != 1:
+            raise ValueError("pad_first_conv: the first Conv2d is grouped")
+        w = conv.weight.data
+        conv.weight = nn.Parameter(torch.cat([w, w.new_zeros(w.shape[0], padded - cin, *w.shape[2:])], dim=1))
+        conv.in_channels = padded
+    return cin, padded
+
+
 class FastCompressor:
     """A compressor for inference only: called on occupancy (B, bins, nx, ny) (uint8 or float, 0/1), returns the
     layers (B, layers, nx, ny) float32, contiguous. After ``capture`` the batch it was given replays a CUDA graph
-    and returns the graph's static output, overwritten by the next call (copy it to keep it)."""
+    and returns the graph's static output, overwritten by the next call (copy it to keep it). ``pad_channels`` > 1
+    zero-pads the input channels to a multiple of it (``pad_first_conv``)."""
 
     def __init__(self, model: nn.Module, device: str | torch.device, precision: str = "auto",
-                 channels_last: bool = True):
+                 channels_last: bool = True, pad_channels: int = 0):
         self.device = torch.device(device)
         if self.device.type == "cuda" and self.device.index is None:
             self.device = torch.device("cuda", torch.cuda.current_device())  # compare equal to tensors' devices
@@ -69,6 +90,8 @@ class FastCompressor:
         self.dtype = torch.bfloat16 if self.precision == "bf16" else torch.float32
         self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
         m = fold_batchnorm(model).to(self.device)
+        self.in_channels, self.padded_channels = pad_first_conv(m, pad_channels)
+        self._padded: torch.Tensor | None = None  # zero-padded input buffer when the input channels are padded
         # cast once instead of letting autocast re-cast the weights on every call
         self.model = m.to(dtype=self.dtype, memory_format=self.memory_format)
         for p in self.model.parameters():
@@ -83,6 +106,7 @@ class FastCompressor:
     def optimizations(self) -> dict:
         """What this path does, for reports."""
         return {"eval_mode": True, "fold_batchnorm": True, "channels_last": self.memory_format == torch.channels_last,
+                "input_channels": self.padded_channels,
                 "precision": self.precision, "cudnn_benchmark": bool(torch.backends.cudnn.benchmark),
                 "tf32": self.precision == "fp32" and self.device.type == "cuda" and torch.backends.cudnn.allow_tf32,
                 "cuda_graph": self.graph is not None,
@@ -91,7 +115,15 @@ class FastCompressor:
     @torch.no_grad()
     def eager(self, occ: torch.Tensor) -> torch.Tensor:
         """The prediction without the CUDA graph."""
-        x = occ.to(device=self.device, dtype=self.dtype, memory_format=self.memory_format)
+        if self.padded_channels != self.in_channels:  # into the zero-padded buffer (its extra channels stay 0)
+            b, _, h, w = occ.shape
+            if self._padded is None or self._padded.shape != (b, self.padded_channels, h, w):
+                self._padded = torch.zeros(b, self.padded_channels, h, w, device=self.device, dtype=self.dtype
+                                           ).to(memory_format=self.memory_format)
+            self._padded[:, :self.in_channels].copy_(occ)
+            x = self._padded
+        else:
+            x = occ.to(device=self.device, dtype=self.dtype, memory_format=self.memory_format)
         with precision_context(self.device, self.precision):
             y = self.model(x)
         return y.to(dtype=torch.float32, memory_format=torch.contiguous_format)
