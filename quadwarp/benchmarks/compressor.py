@@ -56,7 +56,7 @@ def run(widths: list[int], stems: list[str], precisions: list[str], batch: int, 
                     fast = FastCompressor(net, dev, precision, pad_channels=pad)
                     row = {**common, "precision": fast.precision, "eager_ms": inference_ms(fast.eager, x, repeats)}
                     if profile_top > 0:
-                        row["top_kernels"] = top_kernels(lambda: fast.eager(x), dev, profile_top)
+                        row["top_kernels"] = top_kernels(lambda f=fast: f.eager(x), dev, profile_top)
                     if cuda_graph and fast.capture(x, log):
                         row["graph_ms"] = inference_ms(fast, x, repeats)
                     row["optimizations"] = fast.optimizations()

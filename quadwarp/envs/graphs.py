@@ -11,7 +11,8 @@ host, draw from a generator, or depend on Python state that changes between call
 from __future__ import annotations
 
 import sys
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import torch
 

@@ -170,8 +170,8 @@ class PPOTrainer:
         # CUDA: fused Adam reads the tensor learning rate on the device; the CPU takes it as a float (a tensor lr
         # makes CPU Adam many times slower)
         self._lr_on_device = self.device.type == "cuda"
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=self._lr if self._lr_on_device else cfg.learning_rate,
-                                          fused=self._lr_on_device)
+        lr = self._lr if self._lr_on_device else cfg.learning_rate
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=lr, fused=self._lr_on_device)
         self.iteration = 0
         """Completed iterations."""
         self.total_env_steps = 0
