@@ -472,7 +472,10 @@ class LocomotionEnv(EnvBase):
         """Reset the worlds in ``mask`` (masked writes: an empty mask changes nothing); every world's observations."""
         with self.timer.stage("observations_rewards"):
             self._reset_worlds(mask)
-            self._update_map(fresh=mask, push=False)  # the other worlds' map history is left as it was
+            # the other worlds' map history is left as it was; the LiDAR + compressor path (slow, and syncing
+            # anyway) skips the refresh when no world is reset
+            if self.perceived_map is None or bool(mask.any()):
+                self._update_map(fresh=mask, push=False)
             td = self._compute_observations()
             for key in ("terminated", "truncated", "done"):
                 td.set(key, torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device))
