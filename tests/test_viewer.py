@@ -288,3 +288,24 @@ def test_occupancy_and_compressor_output_round_trip_and_show(viewer, tmp_path):
     assert viewer.handles["predicted"].visible and len(viewer.handles["predicted"].points) >= 200
     viewer.set_overlay_visible("occupancy", False)
     assert not viewer.handles["occupancy"].visible and not viewer._gui_overlays["occupancy"].value
+
+
+def test_viewer_switches_between_a_folders_recordings(viewer, tmp_path):
+    demo = tmp_path / "demo"
+    save_scene(_scene(), demo / "scene.json")
+    save_recording(_recording(scene_path="scene.json"), demo / "recording.npz")
+    walk = _recording(scene_path="scene.json")
+    save_scene(_scene(), demo / "walk" / "scene.json")
+    save_recording(walk, demo / "walk" / "recording.npz")
+    src = viewer.open(demo)
+    assert src.recording.name == "recording.npz" and src.recording.parent == demo
+    assert [str(p.relative_to(demo)) for p in src.recordings] == ["recording.npz", "walk/recording.npz"]
+    assert viewer._gui_recording.visible and viewer._gui_recording.options == ("recording.npz", "walk/recording.npz")
+    viewer.set_frame(4)
+    before = viewer.recording
+    viewer._gui_recording.value = "walk/recording.npz"  # what the browser's dropdown does
+    assert viewer.recording is not before and viewer.frame == 0 and viewer._gui_recording.value == "walk/recording.npz"
+    with pytest.raises(KeyError, match="no recording"):
+        viewer.select_recording("nope.npz")
+    viewer.open(demo / "recording.npz")  # a single recording: no dropdown
+    assert not viewer._gui_recording.visible

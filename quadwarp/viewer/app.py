@@ -90,15 +90,40 @@ class Viewer:
     # loading ------------------------------------------------------------------------------------
 
     def open(self, path: str | Path) -> ViewSource:
-        """Show a scene file, recording or run folder (the newest recording plus metrics)."""
+        """Show a scene file, recording or run folder (the newest recording plus metrics; a folder with several
+        recordings gets a "Recording" dropdown, see :meth:`select_recording`)."""
         src = resolve_source(path)
+        # a recording in a subfolder of its own (the demo's walk/) has its own scene; the others the folder's
+        own = lambda r: r.parent not in (src.run_dir, src.run_dir / "recordings")  # noqa: E731
+        self._recordings = {str(r.relative_to(src.run_dir)): (r, None if own(r) else src.scene)
+                            for r in src.recordings}
+        self._syncing = True
+        try:
+            if len(self._recordings) > 1:
+                self._gui_recording.options = tuple(self._recordings)
+                self._gui_recording.value = next(k for k, v in self._recordings.items() if v[0] == src.recording)
+            self._gui_recording.visible = len(self._recordings) > 1
+        finally:
+            self._syncing = False
         if src.recording is not None:
-            self.load_recording(src.recording, scene=src.scene)
+            scenes = dict(self._recordings.values())
+            self.load_recording(src.recording, scene=scenes.get(src.recording, src.scene))
         elif src.scene is not None:
             self.load_scene(src.scene)
         if src.metrics is not None:
             self.load_metrics(src.metrics)
         return src
+
+    def select_recording(self, name: str) -> None:
+        """Show another recording of the opened folder, by its path relative to the folder (with its own scene)."""
+        if name not in self._recordings:
+            raise KeyError(f"no recording {name!r} in the opened folder (have: {', '.join(self._recordings)})")
+        self.load_recording(*self._recordings[name])
+        self._syncing = True
+        try:
+            self._gui_recording.value = name
+        finally:
+            self._syncing = False
 
     def load_scene(self, scene: Scene | str | Path) -> None:
         """Draw the terrain: height field coloured by height, boxes, augmentation boxes in another colour."""
@@ -289,7 +314,10 @@ class Viewer:
         self._map_shown = False
         self._empty_layers: set[str] = set()
         self.metrics: dict[str, np.ndarray] = {}
+        self._recordings: dict[str, tuple[Path, Path | None]] = {}
+        """Recordings of the opened folder by relative path: (file, scene file or None for its own)."""
         with gui.add_folder("Playback"):
+            self._gui_recording = gui.add_dropdown("Recording", options=("-",), initial_value="-", visible=False)
             self._gui_robot = gui.add_dropdown("Robot", options=("0",), initial_value="0")
             self._gui_play = gui.add_button("Play")
             self._gui_step = gui.add_slider("Step", min=0, max=1, step=1, initial_value=0)
@@ -298,6 +326,11 @@ class Viewer:
             self._gui_info = gui.add_markdown("No recording loaded.")
         self._layers_folder = gui.add_folder("Map layers")
         self._metrics_folder = gui.add_folder("Training metrics")
+
+        @self._gui_recording.on_update
+        def _(_) -> None:
+            if not self._syncing and self._gui_recording.value in self._recordings:
+                self.select_recording(self._gui_recording.value)
 
         @self._gui_robot.on_update
         def _(_) -> None:

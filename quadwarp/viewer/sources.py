@@ -21,6 +21,9 @@ class ViewSource:
     """A run folder's ``metrics.csv``."""
     run_dir: Path | None = None
     """The run folder, when one was given."""
+    recordings: tuple[Path, ...] = ()
+    """Every recording of a run folder, oldest first (``recordings/*.npz``, ``recording.npz`` and
+    ``*/recording.npz``, e.g. the demo's ``walk/recording.npz``); ``recording`` is the one shown first."""
 
 
 def resolve_source(path: str | Path) -> ViewSource:
@@ -30,12 +33,15 @@ def resolve_source(path: str | Path) -> ViewSource:
         raise FileNotFoundError(2, "No such file or folder", str(path))
     if path.is_dir():
         recs = sorted(path.glob("recordings/*.npz"), key=lambda p: (p.stat().st_mtime, p.name))
-        if not recs and (path / "recording.npz").is_file():  # the demo's output folder
-            recs = [path / "recording.npz"]
+        first = recs[-1] if recs else None
+        if (path / "recording.npz").is_file():  # the demo's output folder
+            first = first or path / "recording.npz"
+            recs.append(path / "recording.npz")
+        recs += sorted(path.glob("*/recording.npz"))
         scene = path / "scene.json"
         metrics = path / "metrics.csv"
-        src = ViewSource(scene=scene if scene.is_file() else None, recording=recs[-1] if recs else None,
-                         metrics=metrics if metrics.is_file() else None, run_dir=path)
+        src = ViewSource(scene=scene if scene.is_file() else None, recording=first or (recs[0] if recs else None),
+                         metrics=metrics if metrics.is_file() else None, run_dir=path, recordings=tuple(recs))
         if src.scene is None and src.recording is None and src.metrics is None:
             raise ValueError(f"{path}: a run folder needs metrics.csv, recordings/*.npz, recording.npz or "
                              "scene.json; found none")
