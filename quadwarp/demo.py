@@ -170,6 +170,7 @@ def run_demo(cfg: DemoConfig, log=print) -> dict:
             log(f"[demo] step {step + 1}/{cfg.steps}: {int(reached.sum())}/{b} robots at their goals")
     elapsed = time.perf_counter() - (t_loop or t_start)
     progress = start_dist - np.linalg.norm(goal - pos, axis=1)
+    warm = 5 if cfg.steps > 5 else 0
     summary = {
         "robots": b, "steps": cfg.steps, "device": dev, "scene": scene.summary()["boxes_by_type"],
         "controller": "greedy danger-aware walker (no navigation policy shipped yet)",
@@ -177,7 +178,8 @@ def run_demo(cfg: DemoConfig, log=print) -> dict:
         "mean_progress_m": float(progress.mean()),
         "mean_p_danger": float(p_danger.mean()), "mean_neighbours": float(neighbours.mean()),
         "compressor": None if perceived is None else str(compressor),
-        "compressor_mae_robot0_m": None if perceived is None else float(np.abs(pred0[5:] - map0[5:]).mean()),
+        # the first frames (the LiDAR map still filling) are left out when there are more
+        "compressor_mae_robot0_m": None if perceived is None else float(np.abs(pred0[warm:] - map0[warm:]).mean()),
         "perception_steps_per_s": round((cfg.steps - 1) * b / max(elapsed, 1e-9), 1),
         "wall_s": round(time.perf_counter() - t_start, 2), "config": asdict(cfg),
         "files": ["scene.json", "recording.npz", "summary.json"],
