@@ -14,7 +14,7 @@ if [ "${COMPARE_STEPS:-0}" != 0 ]; then
   cp ~/compare/ours/curve.csv "$OUT/compare_ours_curve.csv"; cp ~/compare/rsl_rl/curve.csv "$OUT/compare_rsl_rl_curve.csv"
   cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null
 fi
-# compressors trained by a background job of an earlier call (~/comp_ckpt lists them; COMP_CODE: the checkout they
+# compressors trained by a background job of an earlier call (compressor_train.sh; ~/comp_ckpt lists them; COMP_CODE: the checkout they
 # were trained with), evaluated here on the idle GPU; everything of theirs comes back as one compressor.tar
 if [ -f ~/comp_ckpt ]; then
   while read -r CKPT; do
