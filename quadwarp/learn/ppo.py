@@ -346,9 +346,12 @@ class PPOTrainer:
 
     def state_dict(self) -> dict:
         """Everything needed to continue exactly, as tensors and primitive containers (one entry per rank)."""
+        # the observation the next rollout starts from only helps an env that can restore its own state (an
+        # ``exact_resume`` env); for the others (Newton worlds restart their episodes) it would only add ~11 MB
+        carry = self._td is not None and getattr(self.env, "exact_resume", False)
         own = {"rng": rng_state(),
                "env": env_state(self.env),
-               "carry": None if self._td is None else self._td.cpu().to_dict(),
+               "carry": self._td.cpu().to_dict() if carry else None,
                "episode_return": self._ep_return.cpu(), "episode_length": self._ep_length.cpu()}
         ranks = [own]
         if self.world_size > 1:
