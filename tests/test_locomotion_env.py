@@ -214,3 +214,25 @@ def test_nan_world_is_reset_counted_and_observations_stay_finite(env):
     # reset within the same step_and_maybe_reset: the policy's next input is world 0's fresh episode
     assert not nxt["done"].any() and int(env.episode_length[0]) == 0 and int(env.episode_length[1]) > 0
     assert torch.isfinite(env.sim.joint_pos).all() and torch.isfinite(env.sim.body_q).all()
+
+
+@pytest.mark.slow
+def test_curriculum_rows_and_rng_survive_a_checkpoint(tmp_path):
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.train import resolve
+
+    cfg = resolve(WALK, ["env.num_envs=4", "env.terrain.rows=3", "env.terrain.cols_per_kind=1",
+                         "env.terrain.kinds=[flat,rough]", "env.curriculum.spawn_jitter_m=0.0"], device="cpu").env
+    a = LocomotionEnv(cfg)
+    a.terrain_level.copy_(torch.tensor([2, 1, 0, 2]))
+    torch.save(a.state_dict(), tmp_path / "env.pt")
+    state = torch.load(tmp_path / "env.pt", weights_only=True)
+    b = LocomotionEnv(cfg)
+    b.load_state_dict(state)
+    torch.testing.assert_close(torch.rand(3, generator=b.rng), torch.rand(3, generator=a.rng))
+    b.reset()  # what the trainer's first rollout after --resume does: every world respawns on its own row
+    assert b.terrain_level.tolist() == [2, 1, 0, 2]
+    torch.testing.assert_close(b.spawn_xy, b._tile_origins[b.terrain_level, b.terrain_col][:, :2])
+    state["terrain_level"] = torch.zeros(3, dtype=torch.long)
+    with pytest.raises(ValueError, match="3 worlds saved, this env has 4"):
+        b.load_state_dict(state)

@@ -247,6 +247,23 @@ class LocomotionEnv(EnvBase):
                                             for name, v in zip(self.episode_sums, vals[1:-2])}
         return {"episode": episode, "terrain_level": vals[-2], "nan_resets": int(vals[-1])}
 
+    def state_dict(self, *args, **kwargs) -> dict:
+        """What a checkpoint keeps of the env (``PPOTrainer.save``): curriculum rows, the env's random generator, the
+        NaN count and the last episode statistics. The worlds themselves restart their episodes on resume."""
+        return {"terrain_level": self.terrain_level.cpu(), "rng": self.rng.get_state(),
+                "nan_count": self._nan_count.cpu(), "last_episode_stats": self._last_episode_stats.cpu()}
+
+    def load_state_dict(self, state: dict, *args, **kwargs) -> None:
+        """Restore :meth:`state_dict` (same number of worlds); the next reset spawns every world on its restored row."""
+        level = torch.as_tensor(state["terrain_level"])
+        if level.shape != self.terrain_level.shape:
+            raise ValueError(f"env state: {level.shape[0]} worlds saved, this env has {self.num_envs}")
+        self.terrain_level.copy_(level)
+        self.rng.set_state(state["rng"])
+        self._nan_count.copy_(torch.as_tensor(state["nan_count"]))
+        self._last_episode_stats.copy_(torch.as_tensor(state["last_episode_stats"]))
+        self.episode_length.zero_()  # the reset that follows moves no world on the curriculum
+
     @property
     def nan_resets(self) -> int:
         """Worlds reported truncated (and reset) because their state went non-finite, so far (reads the device)."""
