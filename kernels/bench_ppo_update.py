@@ -13,7 +13,6 @@ import argparse
 import json
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -22,10 +21,10 @@ if str(REPO) not in sys.path:
 
 
 def main(argv=None) -> None:
-    from quadwarp.benchmarks.env import resolve_bench_config
+    from quadwarp.benchmarks.env import Clock, resolve_bench_config
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.ppo import PPOTrainer
-    from quadwarp.profiling import device_synchronizer, top_kernels
+    from quadwarp.profiling import top_kernels
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--num-envs", type=int, default=None)
@@ -36,17 +35,12 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     cfg = resolve_bench_config(None, args.overrides, args.num_envs, args.device)
     env = LocomotionEnv(cfg.env)
-    sync = device_synchronizer(env.device) or (lambda: None)
+    clock = Clock(env.device)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = PPOTrainer(env, cfg.ppo, run_dir=tmp)
         batch, _ = trainer.collect()
-        trainer.update(batch.clone())  # warm-up: cuDNN autotuning, optimizer state
-        sync()
-        t0 = time.perf_counter()
-        for _ in range(args.repeat):
-            trainer.update(batch.clone())
-        sync()
-        ms = (time.perf_counter() - t0) / args.repeat * 1e3
+        clock(lambda: trainer.update(batch.clone()), 1)  # warm-up: cuDNN autotuning, optimizer state
+        ms = clock(lambda: trainer.update(batch.clone()), args.repeat) / args.repeat * 1e3
         c = cfg.ppo
         print(json.dumps({"bench": "ppo_update", "device": str(env.device), "num_envs": env.num_envs,
                           "samples": batch.numel(), "minibatches": c.num_learning_epochs * c.num_mini_batches,

@@ -113,10 +113,15 @@ def test_augment_shapes_and_seeding():
     assert torch.equal(a, b) and not torch.equal(a, c) and not torch.equal(a, occ)
 
 
-def test_unet_shape_and_overfit():
+@pytest.mark.parametrize("stem", ["none", "1x1"])
+def test_unet_shape_and_overfit(stem):
     torch.manual_seed(0)
     torch.set_num_threads(2)
-    net = TerrainCompressor(width=8)
+    net = TerrainCompressor(width=8, stem=stem)
+    if stem == "1x1":  # the bins go through a 1x1 conv to the width first
+        assert net.stem[0].kernel_size == (1, 1) and net.stem[0].in_channels == 100 and net.enc1[0].in_channels == 8
+    else:
+        assert net.stem is None and net.enc1[0].in_channels == 100
     occ = (torch.rand(4, 100, 20, 10) < 0.05).to(torch.uint8)
     target = 1.0 + 0.5 * occ.float().mean(1, keepdim=True).repeat(1, 3, 1, 1) * 10 + torch.linspace(0, 0.4, 3)[:, None, None]
     assert net(occ).shape == (4, 3, 20, 10)

@@ -36,25 +36,6 @@ def trained_like(stem: str = "1x1", width: int = 8) -> TerrainCompressor:
     return net.eval()
 
 
-def test_stem_shape_and_overfit():
-    torch.manual_seed(0)
-    torch.set_num_threads(2)
-    net = TerrainCompressor(width=8, stem="1x1")
-    assert net.stem[0].kernel_size == (1, 1) and net.stem[0].in_channels == 100 and net.enc1[0].in_channels == 8
-    occ = grids()
-    target = 1.0 + 5.0 * occ.float().mean(1, keepdim=True).repeat(1, 3, 1, 1) + torch.linspace(0, 0.4, 3)[:, None, None]
-    assert net(occ).shape == (4, 3, 20, 10)
-    opt = torch.optim.AdamW(net.parameters(), lr=1e-2)
-    losses = []
-    for _ in range(100):
-        loss = torch.nn.functional.l1_loss(net(occ), target)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        losses.append(float(loss.detach()))
-    assert losses[-1] < losses[0] / 5
-
-
 def test_bad_options_are_named():
     with pytest.raises(ValueError, match="stem"):
         TerrainCompressor(stem="3x3")

@@ -147,7 +147,8 @@ class LocomotionEnv(EnvBase):
         self.map = MultiLayerMap(DeviceScene.from_scene(scene, str(sim.device), m.box_cell_m), n,
                                  MapSpec(tuple(m.size), m.resolution, m.layers))
         self._map_now = self.map.torch()
-        self._map_poses_t = None
+        self._map_poses_t = wp.to_torch(sim.base_poses_xy_yaw())
+        """Torch view of the sim's (x, y, yaw) buffer that the map kernel reads. Shape: (N, 3)."""
         self.perceived_map = None
         """``PerceivedMap`` (LiDAR -> occupancy -> compressor) feeding the map observation when ``map.source`` is
         "compressor"; None for the ground truth."""
@@ -400,8 +401,6 @@ class LocomotionEnv(EnvBase):
     def _map_poses(self):
         """The bases' (x, y, yaw) for the map kernel, non-finite values zeroed (a diverged world's map is unused)."""
         poses = self.sim.base_poses_xy_yaw()
-        if self._map_poses_t is None:
-            self._map_poses_t = wp.to_torch(poses)
         self._map_poses_t.nan_to_num_(nan=0.0, posinf=0.0, neginf=0.0)
         return poses
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
+
 DEFAULT_COLUMNS = ("mean_return", "mean_episode_length", "env/episode/rew_track_lin_vel_xy", "env/terrain_level",
                    "steps_per_s")
 
@@ -60,8 +62,6 @@ def plot_curves(run: str | Path, out: str | Path | None = None, columns: tuple[s
         title = name
         lim = robust_limits(cols[name])
         if lim is not None:  # outliers clipped to the frame, marked and counted in the title
-            import numpy as np
-
             y = np.asarray(cols[name], dtype=float)
             out_idx = np.flatnonzero((y < lim[0]) | (y > lim[1]))
             ax.plot(np.asarray(x)[out_idx], np.clip(y[out_idx], *lim), "v", color="tab:red", ms=4)

@@ -28,6 +28,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import EnvBase
 
+from .metrics import flatten_scalars
+
 try:  # rsl_rl is optional: the adapter also works (duck-typed) without it
     from rsl_rl.env import VecEnv as _VecEnvBase
 except ImportError:  # pragma: no cover - exercised only without rsl-rl-lib
@@ -102,7 +104,8 @@ class RslRlVecEnv(_VecEnvBase):
             self._ep_length *= 1 - d
             extras = {"time_outs": time_outs.clone()}
             if self.log_extras:  # only rsl_rl's logger (log_dir set) reads it; off by default: no per-step syncs
-                extras["log"] = _log_scalars(getattr(self.env, "extras", None) or {})
+                # the env's scalar extras keyed "/env/<key>" as rsl_rl's "log" expects
+                extras["log"] = flatten_scalars(getattr(self.env, "extras", None) or {}, "/env/")
             obs = self._groups(self._td)
         return obs, rewards, dones.long(), extras
 
@@ -128,16 +131,3 @@ class RslRlVecEnv(_VecEnvBase):
         close = getattr(self.env, "close", None)
         if callable(close):
             close()
-
-
-def _log_scalars(extras: dict, prefix: str = "/env/") -> dict[str, float]:
-    """The env's scalar extras (nested dicts flattened) keyed ``/env/<key>`` as rsl_rl's "log" expects."""
-    out: dict[str, float] = {}
-    for key, value in extras.items():
-        if isinstance(value, dict):
-            out.update(_log_scalars(value, f"{prefix}{key}/"))
-        elif isinstance(value, torch.Tensor) and value.numel():
-            out[f"{prefix}{key}"] = float(value.detach().float().mean())
-        elif isinstance(value, (int, float)) and not isinstance(value, bool):
-            out[f"{prefix}{key}"] = float(value)
-    return out
