@@ -8,6 +8,7 @@ TensorBoard events and ``checkpoints/model_<iteration>.pt`` + ``latest.pt``.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -29,6 +30,7 @@ from .checkpoint import env_state, rng_state, seed_everything, set_rng_state
 from .distributed import all_reduce_grads, distributed_info, resolve_device
 from .metrics import MetricsLog, flatten_scalars, format_row
 from .models import ActorCritic, ModelConfig
+from .update_graph import UpdateGraph
 
 
 @dataclass
@@ -90,6 +92,10 @@ class PPOConfig:
     """Start from the networks (weights and normalizers) of this checkpoint (a ``policy.pt`` or a full one), with its
     iteration and env-step counts so curves continue; optimizer, RNG and episodes start fresh (not an exact
     resume: use ``--resume`` for that). None: random initialization."""
+    cuda_graph: bool = True
+    """On CUDA (one process): replay the whole update (every epoch's minibatch steps: loss, backward, gradient clip,
+    Adam, KL-adaptive learning rate) from one CUDA graph, captured at the first update; falls back to eager steps,
+    with a notice, if capture fails. The update computes the same as the eager one."""
     tf32: bool = True
     """On CUDA: TF32 matmuls and convolutions (Ampere and later; ~1e-3 relative precision, several times faster) and
     cuDNN autotuning for the fixed minibatch shapes. Process-wide settings."""
@@ -120,6 +126,12 @@ def adapt_learning_rate(lr: float, kl: float, cfg: PPOConfig) -> float:
     """:func:`adapt_learning_rate_` on Python floats."""
     return float(adapt_learning_rate_(torch.tensor(lr, dtype=torch.float64), torch.tensor(kl, dtype=torch.float64),
                                       cfg))
+
+
+def gaussian_entropy(log_std: torch.Tensor) -> torch.Tensor:
+    """Entropy of a diagonal Gaussian with std ``exp(log_std)`` (the same for every state), summed over the action
+    dims: ``sum(log_std) + A / 2 * (1 + log 2 pi)``. Shape: () for log_std (A,)."""
+    return log_std.sum() + 0.5 * log_std.numel() * (1.0 + math.log(2.0 * math.pi))
 
 
 def gaussian_kl(old_loc, old_scale, loc, scale) -> torch.Tensor:
@@ -153,8 +165,10 @@ class PPOTrainer:
             env.set_seed(cfg.seed + self.rank)
         except NotImplementedError:  # an env without _set_seed keeps its own seeding
             pass
+        # the entropy bonus is added here, analytically (the std is state independent): ClipPPOLoss's own entropy
+        # check (``entropy.isfinite().all()``) would sync the host every minibatch and rule out the CUDA graph
         self.loss = ClipPPOLoss(
-            self.model.actor, self.model.critic, clip_epsilon=cfg.clip_param, entropy_coeff=cfg.entropy_coef,
+            self.model.actor, self.model.critic, clip_epsilon=cfg.clip_param, entropy_bonus=False,
             critic_coeff=cfg.value_loss_coef, loss_critic_type="l2", normalize_advantage=False,
             clip_value=cfg.use_clipped_value_loss, functional=False)
         self.gae = GAE(gamma=cfg.gamma, lmbda=cfg.lam, value_network=self.model.critic, average_gae=False,
@@ -170,8 +184,12 @@ class PPOTrainer:
         # CUDA: fused Adam reads the tensor learning rate on the device; the CPU takes it as a float (a tensor lr
         # makes CPU Adam many times slower)
         self._lr_on_device = self.device.type == "cuda"
+        self._graphed = self._lr_on_device and cfg.cuda_graph and self.world_size == 1
+        """Whether updates replay a CUDA graph (until a capture fails)."""
+        self._graph: UpdateGraph | None = None
         lr = self._lr if self._lr_on_device else cfg.learning_rate
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=lr, fused=self._lr_on_device)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=lr, fused=self._lr_on_device,
+                                          capturable=self._graphed)
         self.iteration = 0
         """Completed iterations."""
         self.total_env_steps = 0
@@ -244,13 +262,43 @@ class PPOTrainer:
                 batch.set("advantage", (adv - adv.mean()) / (adv.std() + 1e-8))
         # the advantages are in: the minibatches need no "next" entries (half the data, copied every minibatch)
         flat = batch.exclude("next").reshape(-1)
-        size = flat.shape[0]
-        mb_size = size // cfg.num_mini_batches
-        totals: dict[str, torch.Tensor] = {}
-        kl_sum, n_updates = torch.zeros((), device=self.device), 0
+        perms = torch.stack([torch.randperm(flat.shape[0], device=self.device)
+                             for _ in range(cfg.num_learning_epochs)])
+        if self._graphed:
+            if self._graph is None or not self._graph.fits(flat):
+                try:
+                    self._graph = UpdateGraph(self, flat, perms)
+                except RuntimeError as err:  # e.g. an op that syncs the host: eager from now on
+                    self._graphed, self._graph = False, None
+                    if self.rank == 0:
+                        print(f"[ppo] CUDA graph capture of the update failed, updating eagerly: {err}",
+                              file=sys.stderr, flush=True)
+            if self._graph is not None:
+                sums = self._graph.replay(flat, perms)
+        if not self._graphed:
+            sums = self._epochs(flat, perms)
+        # one host sync for every statistic of the update
+        n_updates = cfg.num_learning_epochs * cfg.num_mini_batches
+        values = torch.cat([sums, self._lr.to(sums.dtype).reshape(1),
+                            self.model.action_std.detach().mean().reshape(1)]).tolist()
+        stats = {k: v / n_updates for k, v in zip(self.STAT_KEYS, values)}
+        self.learning_rate = stats["learning_rate"] = values[-2]
+        stats["action_std"] = values[-1]
+        return stats
+
+    STAT_KEYS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "clip_fraction", "explained_variance",
+                 "kl")
+    """The update statistics, averaged over its minibatch steps."""
+
+    def _epochs(self, flat: TensorDictBase, perms: torch.Tensor) -> torch.Tensor:
+        """The minibatch steps of one update: for every row of ``perms`` (a permutation of the samples of ``flat``),
+        ``num_mini_batches`` steps. Returns the sums of ``STAT_KEYS`` over the steps, on the device (no host sync,
+        so it can be captured in a CUDA graph)."""
+        cfg = self.cfg
+        mb_size = flat.shape[0] // cfg.num_mini_batches
         params = [p for p in self.model.parameters() if p.requires_grad]
-        for _ in range(cfg.num_learning_epochs):
-            perm = torch.randperm(size, device=self.device)
+        sums = torch.zeros(len(self.STAT_KEYS), device=self.device)
+        for perm in perms:
             for i in range(cfg.num_mini_batches):
                 mb = flat[perm[i * mb_size:(i + 1) * mb_size]]
                 out = self.loss(mb)
@@ -260,33 +308,25 @@ class PPOTrainer:
                     adapt_learning_rate_(self._lr, kl, cfg)
                     if not self._lr_on_device:
                         self._set_optimizer_lr()
-                loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                entropy = gaussian_entropy(self.model.policy_net.log_std)
+                loss_entropy = -cfg.entropy_coef * entropy
+                loss = out["loss_objective"] + out["loss_critic"] + loss_entropy
                 self.optimizer.zero_grad(set_to_none=False)
                 loss.backward()
                 if self.world_size > 1:
                     all_reduce_grads(params, self.world_size)
                 torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
                 self.optimizer.step()
-                for key in ("loss_objective", "loss_critic", "loss_entropy", "entropy", "clip_fraction",
-                            "explained_variance"):
-                    if key in out.keys():
-                        totals[key] = totals.get(key, 0.0) + out[key].detach().mean()
-                kl_sum += kl
-                n_updates += 1
-        # one host sync for every statistic of the update
-        keys = list(totals)
-        values = torch.stack([*(totals[k] for k in keys), kl_sum, self._lr.to(kl_sum.dtype),
-                              self.model.action_std.detach().mean()]).tolist()
-        stats = {k: v / n_updates for k, v in zip(keys, values)}
-        stats["kl"] = values[-3] / n_updates
-        self.learning_rate = stats["learning_rate"] = values[-2]
-        stats["action_std"] = values[-1]
-        return stats
+                stats = {"loss_entropy": loss_entropy, "entropy": entropy, "kl": kl}
+                sums += torch.stack([(stats[k] if k in stats else out[k]).detach().mean().float()
+                                     for k in self.STAT_KEYS])
+        return sums
 
     def _set_optimizer_lr(self) -> None:
         """Point the optimizer at ``_lr`` (the tensor itself on CUDA, its value on the CPU)."""
         for group in self.optimizer.param_groups:
             group["lr"] = self._lr if self._lr_on_device else float(self._lr)
+            group["capturable"] = self._graphed  # a loaded state dict brings its own flag
 
     @torch.no_grad()
     def _kl(self, mb: TensorDictBase) -> torch.Tensor:
@@ -386,6 +426,7 @@ class PPOTrainer:
         except RuntimeError as err:
             raise ValueError(f"ppo.init_from: {path} holds networks of another shape ({err})") from None
         self.iteration, self.total_env_steps = int(ckpt["iteration"]), int(ckpt["total_env_steps"])
+        self._graph = None
 
     def resume(self, path: str | os.PathLike) -> None:
         """Load a checkpoint; :meth:`learn` then continues as if never interrupted (given the same env)."""
@@ -396,6 +437,7 @@ class PPOTrainer:
         self.learning_rate = float(ckpt["learning_rate"])
         self._lr.fill_(self.learning_rate)
         self._set_optimizer_lr()  # loading replaced the groups' lr with the saved one
+        self._graph = None  # the optimizer's state tensors are new: capture again
         ranks = ckpt["ranks"]
         if len(ranks) != self.world_size and self.rank == 0:
             print(f"resume: checkpoint has {len(ranks)} ranks, running {self.world_size}; "

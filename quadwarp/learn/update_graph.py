@@ -1,0 +1,86 @@
+"""The PPO update as one CUDA graph: every epoch's minibatch steps (gather, ClipPPOLoss forward, backward, gradient
+clip, fused Adam, KL-adaptive learning rate) captured once and replayed every iteration.
+
+Eager, those steps are bound by the host launching a few thousand small kernels: about 19 ms a minibatch at 4096
+robots on an H100, 0.385 s of a 0.715 s training iteration (``quadwarp bench env``). A replay launches them all at
+once. The graph reads the rollout and the epochs' permutations from static buffers that each update refills, and
+writes its statistics to a static vector.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import torch
+from tensordict import TensorDictBase
+
+if TYPE_CHECKING:
+    from .ppo import PPOTrainer
+
+
+class UpdateGraph:
+    """``trainer._epochs`` captured for rollouts shaped like ``flat`` and permutations shaped like ``perms``.
+
+    Capture needs warm-up steps (cuDNN autotuning, the optimizer's lazily made state); they run on a copy of the
+    data and are then undone, so the networks, the optimizer state and the learning rate are what they were before:
+    the first replay makes the first update. Raises ``RuntimeError`` if something in the steps cannot be captured
+    (the trainer then stays eager).
+    """
+
+    def __init__(self, trainer: "PPOTrainer", flat: TensorDictBase, perms: torch.Tensor, warmup_epochs: int = 1):
+        self.trainer = trainer
+        device = trainer.device
+        self.flat = flat.clone()
+        """Static rollout (flattened, without "next"): each replay reads it."""
+        self.perms = perms.clone()
+        """Static permutations, one row per epoch."""
+        saved = self._snapshot()
+        side = torch.cuda.Stream(device)
+        side.wait_stream(torch.cuda.current_stream(device))
+        try:
+            with torch.cuda.stream(side):
+                trainer._epochs(self.flat, self.perms[:warmup_epochs])
+            torch.cuda.current_stream(device).wait_stream(side)
+            self.graph = torch.cuda.CUDAGraph()
+            with torch.cuda.graph(self.graph):
+                self.sums = trainer._epochs(self.flat, self.perms)
+                """Static statistics sums the replay writes."""
+        finally:
+            torch.cuda.current_stream(device).synchronize()
+            self._restore(saved)
+
+    def fits(self, flat: TensorDictBase) -> bool:
+        """Whether ``flat`` has the captured batch size and keys."""
+        return flat.batch_size == self.flat.batch_size and set(flat.keys(True, True)) == set(
+            self.flat.keys(True, True))
+
+    def replay(self, flat: TensorDictBase, perms: torch.Tensor) -> torch.Tensor:
+        """Run the captured update on ``flat`` with ``perms``; returns the (static) statistics sums."""
+        self.flat.update_(flat)
+        self.perms.copy_(perms)
+        self.graph.replay()
+        return self.sums
+
+    # --- undoing the warm-up -------------------------------------------------------------------
+
+    def _snapshot(self) -> dict:
+        t = self.trainer
+        opt = {id(p): {k: v.clone() for k, v in st.items() if torch.is_tensor(v)} for p, st in t.optimizer.state.items()}
+        return {"model": {k: v.clone() for k, v in t.model.state_dict().items()}, "opt": opt, "lr": t._lr.clone()}
+
+    @torch.no_grad()
+    def _restore(self, saved: dict) -> None:
+        """Put back the networks, the learning rate and the optimizer state in place (the graph keeps pointers to
+        them); state the warm-up created is zeroed, i.e. fresh."""
+        t = self.trainer
+        for k, v in t.model.state_dict().items():
+            v.copy_(saved["model"][k])
+        t._lr.copy_(saved["lr"])
+        for p, st in t.optimizer.state.items():
+            before = saved["opt"].get(id(p), {})
+            for k, v in st.items():
+                if torch.is_tensor(v):
+                    v.copy_(before[k]) if k in before else v.zero_()
+        for p in t.model.parameters():
+            if p.grad is not None:
+                p.grad.zero_()

@@ -1,0 +1,71 @@
+"""The PPO update replayed from a CUDA graph computes what the eager update does; its entropy term and its
+fallback to eager steps."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from torchrl.modules.distributions import IndependentNormal
+
+from quadwarp.learn import ppo as ppo_module
+from quadwarp.learn.models import ModelConfig
+from quadwarp.learn.ppo import PPOConfig, PPOTrainer, gaussian_entropy
+from quadwarp.learn.toy_env import ToyLocomotionEnv
+
+SMALL_MODEL = dict(actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], map_channels=[8, 16], map_features=16)
+CUDA = pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graphs need a GPU")
+
+
+def trainer_for(tmp_path, device: str, graph: bool, name: str) -> PPOTrainer:
+    cfg = PPOConfig(run_root=str(tmp_path / name), tensorboard=False, log_interval=1000, device=device,
+                    num_steps_per_env=8, num_learning_epochs=3, num_mini_batches=2, cuda_graph=graph, tf32=False,
+                    model=ModelConfig(**SMALL_MODEL))
+    return PPOTrainer(ToyLocomotionEnv(64, device=device), cfg)
+
+
+def test_entropy_term_is_the_policy_distribution_entropy():
+    log_std = torch.tensor([-1.0, 0.0, 0.3, 2.0])
+    loc = torch.randn(5, 4)
+    dist = IndependentNormal(loc, log_std.exp().expand_as(loc))
+    torch.testing.assert_close(gaussian_entropy(log_std).expand(5), dist.entropy())
+    assert float(gaussian_entropy(torch.zeros(12))) == pytest.approx(6 * (1 + math.log(2 * math.pi)))
+
+
+def test_failed_capture_falls_back_to_eager_steps(tmp_path, monkeypatch, capsys):
+    trainer = trainer_for(tmp_path, "cpu", False, "a")
+    reference = trainer_for(tmp_path, "cpu", False, "b")
+    trainer._graphed = True  # as on CUDA; the capture then fails
+
+    def refuse(*args, **kwargs):
+        raise RuntimeError("operation not permitted when stream is capturing")
+
+    monkeypatch.setattr(ppo_module, "UpdateGraph", refuse)
+    batch, _ = trainer.collect()
+    torch.manual_seed(1)
+    stats = trainer.update(batch.clone())
+    torch.manual_seed(1)
+    ref_stats = reference.update(batch.clone())
+    assert "updating eagerly" in capsys.readouterr().err and not trainer._graphed
+    assert stats == pytest.approx(ref_stats)
+    assert set(PPOTrainer.STAT_KEYS) <= set(stats)
+
+
+@CUDA
+def test_graphed_update_matches_eager_update(tmp_path):
+    graphed = trainer_for(tmp_path, "cuda:0", True, "graph")
+    eager = trainer_for(tmp_path, "cuda:0", False, "eager")
+    eager.model.load_state_dict(graphed.model.state_dict())
+    for it in range(3):  # capture + first replay, then replays with new data
+        batch, _ = graphed.collect()
+        torch.manual_seed(it)
+        g = graphed.update(batch.clone())
+        torch.manual_seed(it)
+        e = eager.update(batch.clone())
+        assert graphed._graph is not None, "the update was not captured"
+        for key in PPOTrainer.STAT_KEYS:
+            assert g[key] == pytest.approx(e[key], rel=1e-3, abs=1e-4), key
+        assert g["learning_rate"] == pytest.approx(e["learning_rate"])
+        for (name, a), b in zip(graphed.model.state_dict().items(), eager.model.state_dict().values()):
+            torch.testing.assert_close(a, b, rtol=1e-3, atol=1e-4, msg=f"{name} after update {it}")
