@@ -4,23 +4,25 @@
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 G=$([ -f ~/graph_ok ] && echo true || echo false)
+PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
 RUN=$(ls -td ~/runs/walk/*/ | head -1)
 python -m quadwarp play "$RUN" --num-envs 256 --steps 1000 --device cuda:0 env.cuda_graph=$G 2>&1 \
   | grep -v "^Module\|took .* ms" | tail -30 | tee "$OUT/play_walk.json"
 if [ "${COMPARE_STEPS:-0}" != 0 ]; then
   timeout "${COMPARE_TIMEOUT:-300}" python experiments/compare_rsl_rl.py --config configs/locomotion/walk.yaml \
     --env-steps "$COMPARE_STEPS" --num-envs "${COMPARE_ENVS:-1024}" --device cuda:0 --out ~/compare \
-    env.cuda_graph=$G 2>&1 | grep -v "^Module\|took .* ms" | tail -40
+    env.cuda_graph=$G ppo.cuda_graph=$PG 2>&1 | grep -v "^Module\|took .* ms" | tail -40
   cp ~/compare/ours/curve.csv "$OUT/compare_ours_curve.csv"; cp ~/compare/rsl_rl/curve.csv "$OUT/compare_rsl_rl_curve.csv"
   cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null
 fi
-# compressors trained by a background job of an earlier call (compressor_train.sh; ~/comp_ckpt lists them; COMP_CODE: the checkout they
-# were trained with), evaluated here on the idle GPU; everything of theirs comes back as one compressor.tar
+# compressors trained by a background job of an earlier call (compressor_train.sh; ~/comp_ckpt lists them; COMP_CODE:
+# the checkout they were trained with; COMP_EVAL_ARGS: extra eval options such as --compile --pad-channels 8),
+# evaluated here on the idle GPU; everything of theirs comes back as one compressor.tar
 if [ -f ~/comp_ckpt ]; then
   while read -r CKPT; do
     NAME=$(echo "$CKPT" | grep -o "comp_[a-z0-9_]*" | head -1)
     (cd "${COMP_CODE:-.}" && PYTHONPATH=$PWD:$PYTHONPATH python -m quadwarp compressor eval "$CKPT" \
-       --data ~/data/comp64k --device cuda < /dev/null > ~/compout/eval_$NAME.json 2>&1)
+       --data "${COMP_DATA:-$HOME/data/comp}" --device cuda ${COMP_EVAL_ARGS:-} < /dev/null > ~/compout/eval_$NAME.json 2>&1)
     echo "$NAME"; tail -c 1200 ~/compout/eval_$NAME.json
   done < ~/comp_ckpt
 fi

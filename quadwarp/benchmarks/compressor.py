@@ -6,6 +6,7 @@ One JSON row per (stem, width, precision): GFLOP per batch (2 x conv multiply-ad
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 
 import torch
@@ -34,8 +35,9 @@ def conv_macs(model: nn.Module, shape: tuple[int, ...]) -> int:
 
 def run(widths: list[int], stems: list[str], precisions: list[str], batch: int, device: str,
         cuda_graph: bool = True, shape: tuple[int, int, int] = (100, 20, 10), log=print,
-        pad_channels: tuple[int, ...] = (0,), profile_top: int = 0) -> Iterator[dict]:
-    """Rows of the benchmark, one per (stem, width, pad_channels, precision); ``plain_fp32_ms``: the eval-mode model as
+        pad_channels: tuple[int, ...] = (0,), profile_top: int = 0, compile_modes: tuple[bool, ...] = (False,)
+        ) -> Iterator[dict]:
+    """Rows of the benchmark, one per (stem, width, pad_channels, precision, compile); ``plain_fp32_ms``: the eval-mode model as
     trained (nothing folded, NCHW; cudnn.benchmark is on from the first ``FastCompressor`` on). ``profile_top`` > 0
     adds each row's most expensive device kernels of one eager call (``top_kernels``)."""
     from ..profiling import top_kernels
@@ -51,13 +53,17 @@ def run(widths: list[int], stems: list[str], precisions: list[str], batch: int, 
             common = {"device": name, "stem": stem, "width": width, "batch": batch,
                       "gflop": round(2 * conv_macs(net, shape) * batch / 1e9, 3),
                       "params": sum(p.numel() for p in net.parameters()), "plain_fp32_ms": inference_ms(net, x, repeats)}
-            for pad in pad_channels:
-                for precision in precisions:
-                    fast = FastCompressor(net, dev, precision, pad_channels=pad)
+            for pad, precision, compiled in itertools.product(pad_channels, precisions, compile_modes):
+                fast = FastCompressor(net, dev, precision, pad_channels=pad, compile=compiled)
+                try:
                     row = {**common, "precision": fast.precision, "eager_ms": inference_ms(fast.eager, x, repeats)}
-                    if profile_top > 0:
-                        row["top_kernels"] = top_kernels(lambda f=fast: f.eager(x), dev, profile_top)
-                    if cuda_graph and fast.capture(x, log):
-                        row["graph_ms"] = inference_ms(fast, x, repeats)
-                    row["optimizations"] = fast.optimizations()
-                    yield row
+                except Exception as err:  # torch.compile's backend can fail where eager works
+                    yield {**common, "precision": fast.precision, "optimizations": fast.optimizations(),
+                           "error": f"{type(err).__name__}: {str(err)[:300]}"}
+                    continue
+                if profile_top > 0:
+                    row["top_kernels"] = top_kernels(lambda f=fast: f.eager(x), dev, profile_top)
+                if cuda_graph and fast.capture(x, log):
+                    row["graph_ms"] = inference_ms(fast, x, repeats)
+                row["optimizations"] = fast.optimizations()
+                yield row

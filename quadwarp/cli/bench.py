@@ -57,6 +57,8 @@ def register(sub) -> None:
     c.add_argument("--no-cuda-graph", action="store_true", help="time eagerly only")
     c.add_argument("--pad-channels", type=int, nargs="+", default=[0],
                    help="zero-pad the input channels to a multiple of each (0: none; default: 0)")
+    c.add_argument("--compile", choices=("off", "on", "both"), default="off",
+                   help="also (on: only) run the net through torch.compile (default: off)")
     c.add_argument("--profile", type=int, default=0, metavar="TOP",
                    help="add each row's TOP most expensive device kernels of one eager call (default: 0, off)")
     c.set_defaults(run=run_compressor)
@@ -98,6 +100,7 @@ def run_compressor(args: argparse.Namespace, parser: argparse.ArgumentParser) ->
     batch = args.batch or (4096 if device.startswith("cuda") else 64)
     for row in compressor.run(args.widths, args.stems, args.precision, batch, device, not args.no_cuda_graph,
                               log=lambda s: print(s, file=sys.stderr, flush=True),
-                              pad_channels=tuple(args.pad_channels), profile_top=args.profile):
+                              pad_channels=tuple(args.pad_channels), profile_top=args.profile,
+                              compile_modes={"off": (False,), "on": (True,), "both": (False, True)}[args.compile]):
         print(json.dumps(row), flush=True)
     return 0

@@ -50,6 +50,10 @@ def register(sub) -> None:
                    help="on CUDA, replay a CUDA graph captured for the timing batch (default: on)")
     e.add_argument("--channels-last", action=argparse.BooleanOptionalAction, default=True,
                    help="channels_last activations (default: on)")
+    e.add_argument("--pad-channels", type=int, default=0,
+                   help="zero-pad the input channels to a multiple of this (tensor cores; 0: none, the default)")
+    e.add_argument("--compile", action=argparse.BooleanOptionalAction, default=False,
+                   help="run the net through torch.compile (default: off)")
     e.set_defaults(run=run_eval)
 
     f = cs.add_parser("figure", help="occupancy, prediction and truth on crawl, climb and gap scenes (PNG)",
@@ -93,7 +97,7 @@ def run_eval(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     result = evaluate(args.checkpoint, args.data, args.device, timing_batch=args.timing_batch,
                       precision=args.precision, cuda_graph=args.cuda_graph, channels_last=args.channels_last,
-                      log=lambda s: print(s, file=sys.stderr, flush=True))
+                      pad_channels=args.pad_channels, compile=args.compile, log=lambda s: print(s, file=sys.stderr, flush=True))
     print(json.dumps(result, indent=1))
     return 0
 

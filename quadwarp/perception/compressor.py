@@ -224,10 +224,11 @@ def _precisions(precision: str | Sequence[str] | None, device: torch.device) -> 
 
 def evaluate(checkpoint: str | os.PathLike, data_dir: str | os.PathLike, device: str = "cpu",
              timing_batch: int = 4096, precision: str | Sequence[str] | None = None, cuda_graph: bool = True,
-             channels_last: bool = True, log=print) -> dict:
+             channels_last: bool = True, pad_channels: int = 0, compile: bool = False, log=print) -> dict:
     """MAE [m] per layer and overall on train and test, MAE on cells hidden from the sensor, and the inference
     time [ms] of one batch of ``timing_batch`` grids, for each precision (default: bf16 and fp32 on CUDA, fp32 on
-    CPU), errors and time through the same ``FastCompressor`` path.
+    CPU), errors and time through the same ``FastCompressor`` path (``channels_last``, ``pad_channels`` and
+    ``compile`` as there).
 
     ``by_precision`` holds each precision's errors, time (``inference_ms``; ``inference_ms_no_graph`` too when a
     CUDA graph was captured for ``timing_batch``) and optimizations; the top-level ``train``, ``test``,
@@ -244,7 +245,7 @@ def evaluate(checkpoint: str | os.PathLike, data_dir: str | os.PathLike, device:
     plain_ms = inference_ms(model, x, repeats)  # first, before FastCompressor turns cudnn.benchmark on
     by: dict[str, dict] = {}
     for p in precisions:
-        fast = FastCompressor(model, dev, p, channels_last=channels_last)
+        fast = FastCompressor(model, dev, p, channels_last=channels_last, pad_channels=pad_channels, compile=compile)
         eager_ms = inference_ms(fast.eager, x, repeats)
         if cuda_graph:
             fast.capture(x, log)  # x is the graph's input; full error batches are copied into it and replayed

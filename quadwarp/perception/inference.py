@@ -1,8 +1,9 @@
 """The terrain compressor's inference path, shared by ``quadwarp compressor eval`` and the env's perceived map.
 
 ``FastCompressor(model, device, precision)`` runs a trained compressor with BatchNorm folded into the convs
-(``fold_batchnorm``), channels_last activations, bf16 on request (``precision``), ``cudnn.benchmark`` and, after
-``capture(static_input)``, one CUDA graph replay per call for that batch. On CPU everything runs eagerly.
+(``fold_batchnorm``), channels_last activations, bf16 on request (``precision``), ``cudnn.benchmark``, optionally
+``torch.compile`` (``compile``) and, after ``capture(static_input)``, one CUDA graph replay per call for that batch.
+On CPU everything runs eagerly.
 """
 
 from __future__ import annotations
@@ -81,7 +82,7 @@ class FastCompressor:
     zero-pads the input channels to a multiple of it (``pad_first_conv``)."""
 
     def __init__(self, model: nn.Module, device: str | torch.device, precision: str = "auto",
-                 channels_last: bool = True, pad_channels: int = 0):
+                 channels_last: bool = True, pad_channels: int = 0, compile: bool = False):
         self.device = torch.device(device)
         if self.device.type == "cuda" and self.device.index is None:
             self.device = torch.device("cuda", torch.cuda.current_device())  # compare equal to tensors' devices
@@ -96,6 +97,10 @@ class FastCompressor:
         self.model = m.to(dtype=self.dtype, memory_format=self.memory_format)
         for p in self.model.parameters():
             p.requires_grad_(False)
+        self.compiled = compile
+        """Whether the net runs through ``torch.compile`` (TorchInductor: fused pooling, upsampling, concatenation
+        and activations; compiled on the first call)."""
+        self._net = torch.compile(self.model, dynamic=False, mode="max-autotune-no-cudagraphs") if compile else self.model
         if self.device.type == "cuda":
             torch.backends.cudnn.benchmark = True  # fixed shapes: let cuDNN time its algorithms once
         self.graph: torch.cuda.CUDAGraph | None = None
@@ -106,7 +111,7 @@ class FastCompressor:
     def optimizations(self) -> dict:
         """What this path does, for reports."""
         return {"eval_mode": True, "fold_batchnorm": True, "channels_last": self.memory_format == torch.channels_last,
-                "input_channels": self.padded_channels,
+                "input_channels": self.padded_channels, "torch_compile": self.compiled,
                 "precision": self.precision, "cudnn_benchmark": bool(torch.backends.cudnn.benchmark),
                 "tf32": self.precision == "fp32" and self.device.type == "cuda" and torch.backends.cudnn.allow_tf32,
                 "cuda_graph": self.graph is not None,
@@ -125,7 +130,7 @@ class FastCompressor:
         else:
             x = occ.to(device=self.device, dtype=self.dtype, memory_format=self.memory_format)
         with precision_context(self.device, self.precision):
-            y = self.model(x)
+            y = self._net(x)
         return y.to(dtype=torch.float32, memory_format=torch.contiguous_format)
 
     @torch.no_grad()
@@ -147,7 +152,7 @@ class FastCompressor:
             graph = torch.cuda.CUDAGraph()
             with torch.cuda.graph(graph):
                 out = self.eager(static_input)
-        except RuntimeError as e:
+        except Exception as e:  # RuntimeError, or a compile error of torch.compile's backend
             log(f"[compressor] CUDA graph capture failed, running eagerly: {e}")
             self.graph = self._static_in = self._static_out = None
             return False
