@@ -18,12 +18,16 @@ fi
 # compressors trained by a background job of an earlier call (compressor_train.sh; ~/comp_ckpt lists them; COMP_CODE:
 # the checkout they were trained with; COMP_EVAL_ARGS: extra eval options such as --compile --pad-channels 8),
 # evaluated here on the idle GPU; everything of theirs comes back as one compressor.tar
+timeout "${COMP_WAIT:-120}" bash -c 'while pgrep -f "quadwarp compressor train" > /dev/null; do sleep 5; done'
 if [ -f ~/comp_ckpt ]; then
   while read -r CKPT; do
     NAME=$(echo "$CKPT" | grep -o "comp_[a-z0-9_]*" | head -1)
-    (cd "${COMP_CODE:-.}" && PYTHONPATH=$PWD:$PYTHONPATH python -m quadwarp compressor eval "$CKPT" \
-       --data "${COMP_DATA:-$HOME/data/comp}" --device cuda ${COMP_EVAL_ARGS:-} < /dev/null > ~/compout/eval_$NAME.json 2>&1)
-    echo "$NAME"; tail -c 1200 ~/compout/eval_$NAME.json
+    for V in plain ${COMP_EVAL_ARGS:+fast}; do  # fast: again with COMP_EVAL_ARGS
+      A=$([ "$V" = fast ] && echo "$COMP_EVAL_ARGS")
+      (cd "${COMP_CODE:-.}" && PYTHONPATH=$PWD:$PYTHONPATH timeout 240 python -m quadwarp compressor eval "$CKPT" \
+         --data "${COMP_DATA:-$HOME/data/comp}" --device cuda $A < /dev/null > ~/compout/eval_${NAME}_$V.json 2>&1)
+      echo "$NAME $V"; tail -c 1200 ~/compout/eval_${NAME}_$V.json
+    done
   done < ~/comp_ckpt
 fi
 [ -d ~/compout ] && tar -C ~/compout -cf "$OUT/compressor.tar" .

@@ -100,7 +100,7 @@ class FastCompressor:
         self.compiled = compile
         """Whether the net runs through ``torch.compile`` (TorchInductor: fused pooling, upsampling, concatenation
         and activations; compiled on the first call)."""
-        self._net = torch.compile(self.model, dynamic=False, mode="max-autotune-no-cudagraphs") if compile else self.model
+        self._net = torch.compile(self.model, dynamic=False) if compile else self.model
         if self.device.type == "cuda":
             torch.backends.cudnn.benchmark = True  # fixed shapes: let cuDNN time its algorithms once
         self.graph: torch.cuda.CUDAGraph | None = None
