@@ -15,6 +15,8 @@ done
 G=$([ -f ~/graph_ok ] && echo true || echo false)
 PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
 echo "env.cuda_graph=$G ppo.cuda_graph=$PG"
+# timings want the GPU to themselves: wait for a background dataset job (compressor_train.sh) to finish
+timeout 240 bash -c 'while pgrep -f "quadwarp compressor dataset" > /dev/null; do sleep 3; done'
 python -m quadwarp bench env --device cuda --num-envs 4096 env.cuda_graph=$G ppo.cuda_graph=$PG 2>&1 | grep '^{' \
   | tee "$OUT/bench_env_4096.jsonl"
 if [ "${BENCH_EAGER:-0}" = 1 ]; then
