@@ -37,8 +37,8 @@ def run(widths: list[int], stems: list[str], precisions: list[str], batch: int, 
         cuda_graph: bool = True, shape: tuple[int, int, int] = (100, 20, 10), log=print,
         pad_channels: tuple[int, ...] = (0,), profile_top: int = 0, compile_modes: tuple[bool, ...] = (False,)
         ) -> Iterator[dict]:
-    """Rows of the benchmark, one per (stem, width, pad_channels, precision, compile); ``plain_fp32_ms``: the eval-mode model as
-    trained (nothing folded, NCHW; cudnn.benchmark is on from the first ``FastCompressor`` on). ``profile_top`` > 0
+    """Rows of the benchmark, one per (stem, width, pad_channels, precision, compile); ``plain_fp32_ms``: the eval-mode
+    model as trained (nothing folded, NCHW; cudnn.benchmark is on from the first ``FastCompressor`` on). ``profile_top`` > 0
     adds each row's most expensive device kernels of one eager call (``top_kernels``)."""
     from ..profiling import top_kernels
 
@@ -52,7 +52,8 @@ def run(widths: list[int], stems: list[str], precisions: list[str], batch: int, 
             net = TerrainCompressor(bins=shape[0], width=width, stem=stem).to(dev).eval()
             common = {"device": name, "stem": stem, "width": width, "batch": batch,
                       "gflop": round(2 * conv_macs(net, shape) * batch / 1e9, 3),
-                      "params": sum(p.numel() for p in net.parameters()), "plain_fp32_ms": inference_ms(net, x, repeats)}
+                      "params": sum(p.numel() for p in net.parameters()),
+                      "plain_fp32_ms": inference_ms(net, x, repeats)}
             for pad, precision, compiled in itertools.product(pad_channels, precisions, compile_modes):
                 fast = FastCompressor(net, dev, precision, pad_channels=pad, compile=compiled)
                 try:

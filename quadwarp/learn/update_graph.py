@@ -65,7 +65,8 @@ class UpdateGraph:
 
     def _snapshot(self) -> dict:
         t = self.trainer
-        opt = {id(p): {k: v.clone() for k, v in st.items() if torch.is_tensor(v)} for p, st in t.optimizer.state.items()}
+        opt = {id(p): {k: v.clone() for k, v in st.items() if torch.is_tensor(v)}
+               for p, st in t.optimizer.state.items()}
         return {"model": {k: v.clone() for k, v in t.model.state_dict().items()}, "opt": opt, "lr": t._lr.clone()}
 
     @torch.no_grad()
