@@ -171,6 +171,12 @@ class PPOTrainer:
             self.model.actor, self.model.critic, clip_epsilon=cfg.clip_param, entropy_bonus=False,
             critic_coeff=cfg.value_loss_coef, loss_critic_type="l2", normalize_advantage=False,
             clip_value=cfg.use_clipped_value_loss, functional=False)
+        # PPOLoss branches on ``if self.clip_value:``, a device tensor: a host sync twice a minibatch that also rules
+        # out the CUDA graph. The same threshold as a Python float computes the same.
+        if torch.is_tensor(self.loss.clip_value):
+            clip_value = float(self.loss.clip_value)
+            del self.loss._buffers["clip_value"]
+            self.loss.clip_value = clip_value
         self.gae = GAE(gamma=cfg.gamma, lmbda=cfg.lam, value_network=self.model.critic, average_gae=False,
                        auto_reset_env=cfg.auto_reset_env, device=self.device)
         if self.device.type == "cuda" and cfg.tf32:
