@@ -2,19 +2,20 @@
 # Last call of a GPU session (repo root, after staging), into $OUT, most needed first: evaluate the compressors a
 # background job of an earlier call trained (compressor_train.sh), run the rsl_rl comparison (COMPARE_STEPS
 # env-steps per learner at COMPARE_ENVS robots), play the newest walking run (PLAY=0: skip), and bring the Warp
-# kernel cache home (CACHE=0: skip).
+# kernel cache home (CACHE=0: skip). COMP=0 skips the compressors.
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 G=$([ -f ~/graph_ok ] && echo true || echo false)
 PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
 # compressors: ~/comp_ckpt lists them (COMP_CODE: the checkout they were trained with); each is evaluated as is
-# ("plain") and, with COMP_EVAL_ARGS (e.g. --precision bf16 --pad-channels 8 --compile), again ("fast"); everything
-# of theirs comes back as one compressor.tar
-timeout "${COMP_WAIT:-120}" bash -c 'while pgrep -f "quadwarp compressor train" > /dev/null; do sleep 5; done'
-if [ -f ~/comp_ckpt ]; then
+# ("plain"; COMP_PLAIN=0: not) and, with COMP_EVAL_ARGS (e.g. --precision bf16 --pad-channels 8 --compile), again
+# ("fast"); everything of theirs comes back as one compressor.tar
+[ "${COMP:-1}" = 1 ] && timeout "${COMP_WAIT:-120}" bash -c \
+  'while pgrep -f "quadwarp compressor (dataset|train)" > /dev/null; do sleep 5; done'
+if [ "${COMP:-1}" = 1 ] && [ -f ~/comp_ckpt ]; then
   while read -r CKPT; do
     NAME=$(echo "$CKPT" | grep -o "comp_[a-z0-9_]*" | head -1)
-    for V in plain ${COMP_EVAL_ARGS:+fast}; do
+    for V in $([ "${COMP_PLAIN:-1}" = 1 ] && echo plain) ${COMP_EVAL_ARGS:+fast}; do
       A=$([ "$V" = fast ] && echo "$COMP_EVAL_ARGS")
       (cd "${COMP_CODE:-.}" && PYTHONPATH=$PWD:$PYTHONPATH timeout 240 python -m quadwarp compressor eval "$CKPT" \
          --data "${COMP_DATA:-$HOME/data/comp}" --device cuda $A < /dev/null > ~/compout/eval_${NAME}_$V.json 2>&1)
@@ -22,7 +23,7 @@ if [ -f ~/comp_ckpt ]; then
     done
   done < ~/comp_ckpt
 fi
-[ -d ~/compout ] && tar -C ~/compout -cf "$OUT/compressor.tar" .
+[ "${COMP:-1}" = 1 ] && [ -d ~/compout ] && tar -C ~/compout -cf "$OUT/compressor.tar" .
 if [ "${COMPARE_STEPS:-0}" != 0 ]; then
   timeout "${COMPARE_TIMEOUT:-300}" python experiments/compare_rsl_rl.py --config configs/locomotion/walk.yaml \
     --env-steps "$COMPARE_STEPS" --num-envs "${COMPARE_ENVS:-1024}" --device cuda:0 --out ~/compare \

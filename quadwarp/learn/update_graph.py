@@ -38,8 +38,15 @@ class UpdateGraph:
         side = torch.cuda.Stream(device)
         side.wait_stream(torch.cuda.current_stream(device))
         try:
-            with torch.cuda.stream(side):
-                trainer._epochs(self.flat, self.perms[:warmup_epochs])
+            # a host sync in the steps would break the capture, and a failed capture leaves torch's CUDA generator
+            # unusable: the warm-up runs in "error" sync-debug mode, so such a step fails here, before capturing
+            mode = torch.cuda.get_sync_debug_mode()
+            torch.cuda.set_sync_debug_mode("error")
+            try:
+                with torch.cuda.stream(side):
+                    trainer._epochs(self.flat, self.perms[:warmup_epochs])
+            finally:
+                torch.cuda.set_sync_debug_mode(mode)
             torch.cuda.current_stream(device).wait_stream(side)
             self.graph = torch.cuda.CUDAGraph()
             with torch.cuda.graph(self.graph):
