@@ -94,3 +94,33 @@ def top_kernels(fn: Callable[[], object], device, top: int = 15) -> list[dict]:
     total = sum(getattr(e, key) for e in events) or 1.0
     return [{"kernel": e.key[:120], "ms": round(getattr(e, key) / 1e3, 4), "share": round(getattr(e, key) / total, 4),
              "calls": e.count} for e in events[:top]]
+
+
+HOST_READS = frozenset({"item", "tolist", "__bool__", "__int__", "__float__", "__index__", "nonzero", "cpu", "numpy",
+                        "masked_select", "unique"})
+"""Torch calls that copy a tensor's value to the host: a device sync on CUDA, and illegal while a CUDA graph is being
+captured."""
+
+
+def host_reads(fn: Callable[[], object], allowed: frozenset[str] | set[str] = frozenset()) -> list[str]:
+    """Run ``fn`` and list its torch calls of ``HOST_READS`` (each with the five innermost frames that made it), except
+    those made from inside a function named in ``allowed``. Works on the CPU: a loop that reads nothing back there
+    reads nothing back on a GPU either (unless it branches on the device), so host syncs are found without one."""
+    import traceback
+
+    from torch.overrides import TorchFunctionMode
+
+    calls: list[str] = []
+
+    class Probe(TorchFunctionMode):
+        def __torch_function__(self, func, types, args=(), kwargs=None):
+            if getattr(func, "__name__", "") in HOST_READS:
+                frames = traceback.extract_stack()[:-1]
+                if not any(f.name in allowed for f in frames):
+                    calls.append(f"{func.__name__}: " + " < ".join(
+                        f"{f.filename.rsplit('/', 1)[-1]}:{f.lineno}" for f in frames[-1:-6:-1]))
+            return func(*args, **(kwargs or {}))
+
+    with Probe():
+        fn()
+    return calls

@@ -216,6 +216,17 @@ def test_nan_world_is_reset_counted_and_observations_stay_finite(env):
     assert torch.isfinite(env.sim.joint_pos).all() and torch.isfinite(env.sim.body_q).all()
 
 
+def test_step_and_reset_read_nothing_back_to_the_host(env):
+    """The collection loop's env call copies no tensor to the host (a device sync per step on a GPU), resets
+    included: torch calls probed on the CPU (quadwarp.profiling.host_reads)."""
+    from quadwarp.profiling import host_reads
+
+    td = env.reset()
+    env.episode_length[1] = 10 ** 6  # world 1 times out: the step also resets it
+    calls = host_reads(lambda: env.step_and_maybe_reset(td.set("action", torch.zeros(2, 12))))
+    assert not calls, calls
+
+
 @pytest.mark.slow
 def test_curriculum_rows_and_rng_survive_a_checkpoint(tmp_path):
     from quadwarp.envs.locomotion import LocomotionEnv

@@ -4,17 +4,16 @@ fallback to eager steps."""
 from __future__ import annotations
 
 import math
-import traceback
 
 import pytest
 import torch
-from torch.overrides import TorchFunctionMode
 from torchrl.modules.distributions import IndependentNormal
 
 from quadwarp.learn import ppo as ppo_module
 from quadwarp.learn.models import ModelConfig
 from quadwarp.learn.ppo import PPOConfig, PPOTrainer, gaussian_entropy
 from quadwarp.learn.toy_env import ToyLocomotionEnv
+from quadwarp.profiling import host_reads
 
 SMALL_MODEL = dict(actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], map_channels=[8, 16], map_features=16)
 CUDA = pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graphs need a GPU")
@@ -73,30 +72,6 @@ def test_graphed_update_matches_eager_update(tmp_path):
             torch.testing.assert_close(a, b, rtol=1e-3, atol=1e-4, msg=f"{name} after update {it}")
 
 
-HOST_READS = {"item", "tolist", "__bool__", "__int__", "__float__", "__index__", "nonzero", "cpu", "numpy",
-              "masked_select", "unique"}
-"""Tensor methods that copy a value to the host: a sync on CUDA, and not allowed while capturing a CUDA graph."""
-
-
-class HostReads(TorchFunctionMode):
-    """Records every torch call of ``HOST_READS`` not made from a function of ``allowed``, with the frames that made
-    it."""
-
-    def __init__(self, allowed: set[str]):
-        super().__init__()
-        self.allowed = allowed
-        self.calls: list[str] = []
-
-    def __torch_function__(self, func, types, args=(), kwargs=None):
-        name = getattr(func, "__name__", "")
-        if name in HOST_READS:
-            frames = traceback.extract_stack()[:-1]
-            if not any(f.name in self.allowed for f in frames):
-                self.calls.append(f"{name}: " + " < ".join(f"{f.filename.split('/')[-1]}:{f.lineno}"
-                                                           for f in frames[-1:-6:-1]))
-        return func(*args, **(kwargs or {}))
-
-
 def test_minibatch_steps_read_nothing_back_to_the_host(tmp_path):
     """What the CUDA graph captures (``_epochs``) must not copy tensors to the host; on the CPU the optimizer takes
     the learning rate as a float (``_set_optimizer_lr``) and non-fused Adam reads its step count, both CPU-only."""
@@ -105,6 +80,5 @@ def test_minibatch_steps_read_nothing_back_to_the_host(tmp_path):
     trainer.gae(batch)
     flat = batch.exclude("next").reshape(-1)
     perms = torch.stack([torch.randperm(flat.shape[0])])
-    with HostReads(allowed={"_set_optimizer_lr", "_single_tensor_adam"}) as probe:
-        trainer._epochs(flat, perms)
-    assert not probe.calls, probe.calls
+    calls = host_reads(lambda: trainer._epochs(flat, perms), allowed={"_set_optimizer_lr", "_single_tensor_adam"})
+    assert not calls, calls

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+import torch
 
 from quadwarp.benchmarks.env import WALK
 from quadwarp.cli import main
@@ -95,3 +96,21 @@ def test_profile_stages_add_up_to_the_measured_step_time(capsys):
     assert report["stages_in_loop_s"] == pytest.approx(report["loop_s"], rel=0.10)
     assert sum(s["share"] for s in stages.values()) == pytest.approx(1.0, abs=0.01)
     assert report["env_steps_per_s"] > 0 and report["peak_gpu_memory"] is None and report["kernels"] is None
+
+
+def test_host_reads_finds_value_copies_and_skips_allowed_functions():
+    from quadwarp.profiling import host_reads
+
+    x = torch.ones(3)
+
+    def branchy():
+        if x.sum() > 0:  # __bool__
+            return float(x[0]) + x.tolist()[1]  # __float__, tolist
+        return 0.0
+
+    def allowed_reader():
+        return x.max().item()
+
+    calls = host_reads(lambda: (branchy(), allowed_reader(), x * 2), allowed={"allowed_reader"})
+    assert [c.split(":")[0] for c in calls] == ["__bool__", "__float__", "tolist"], calls
+    assert host_reads(lambda: (x * 2).sum()) == []
