@@ -105,8 +105,10 @@ def test_maps_roll_with_the_robot(scene, ckpt):
     assert not new[:, -1].any()
 
 
-def test_stem_checkpoint_through_the_fast_path(scene, tmp_path):
-    pm = make(scene, save_checkpoint(tmp_path / "stem.pt", stem="1x1"))
+@pytest.mark.parametrize("pad", [0, 8])
+def test_stem_checkpoint_through_the_fast_path(scene, tmp_path, pad):
+    pm = make(scene, save_checkpoint(tmp_path / "stem.pt", stem="1x1"), pad_channels=pad)
+    assert pm.compressor.padded_channels == (104 if pad else 100)
     assert pm.model.stem is not None and pm.compressor.precision == "fp32"  # "auto" on CPU
     pos, quat = poses()
     out = pm.update(pos, quat, advance=False).clone()
@@ -127,6 +129,8 @@ def test_config_errors_name_the_keys(scene, ckpt, tmp_path):
     check_map_config(MapConfig(source="compressor", compressor_checkpoint=str(ckpt)))
     with pytest.raises(ValueError, match="env.map.compressor_precision"):
         check_map_config(MapConfig(source="compressor", compressor_checkpoint=str(ckpt), compressor_precision="fp16"))
+    with pytest.raises(ValueError, match="env.map.compressor_pad_channels"):
+        check_map_config(MapConfig(source="compressor", compressor_checkpoint=str(ckpt), compressor_pad_channels=-8))
     with pytest.raises(ValueError, match="must match|match the occupancy crop"):
         PerceivedMap(scene, 2, ckpt, MapSpec((2.0, 1.0), 0.05, 3), step_dt=0.02)
     with pytest.raises(ValueError, match="env.map.size"):

@@ -181,6 +181,11 @@ class MapConfig:
     """Compressor inference precision: "fp32", "bf16" or "auto" (bf16 on CUDA, fp32 on CPU)."""
     compressor_cuda_graph: bool = True
     """On CUDA, run the compressor as one CUDA graph captured for ``num_envs`` grids (eager if capture fails)."""
+    compressor_pad_channels: int = 0
+    """Zero-pad the compressor's input bins to a multiple of this (8 suits tensor cores; 0: none)."""
+    compressor_compile: bool = False
+    """Run the compressor through ``torch.compile`` (a one-time compile at env construction; the fastest path on a
+    GPU with ``compressor_pad_channels`` 8, see checkpoints/compressor/README.md)."""
     lidar_rate_hz: float = 10.0
     """LiDAR frame rate with source "compressor": one frame every round(1 / (rate * policy dt)) policy steps."""
     lidar_points_per_frame: int = 4000

@@ -73,6 +73,8 @@ def check_map_config(map_cfg, prefix: str = "env.map") -> None:
     if map_cfg.compressor_precision not in PRECISIONS:
         raise ValueError(f"{prefix}.compressor_precision: expected one of {PRECISIONS}, "
                          f"got {map_cfg.compressor_precision!r}")
+    if map_cfg.compressor_pad_channels < 0:
+        raise ValueError(f"{prefix}.compressor_pad_channels: expected >= 0, got {map_cfg.compressor_pad_channels}")
     ckpt = map_cfg.compressor_checkpoint
     if not ckpt:
         raise ValueError(f"{prefix}.source is 'compressor' but {prefix}.compressor_checkpoint is not set "
@@ -95,7 +97,7 @@ class PerceivedMap:
     def __init__(self, scene: DeviceScene, num_envs: int, checkpoint: str | os.PathLike, map_spec: MapSpec,
                  step_dt: float, lidar_rate_hz: float = 10.0, lidar: LidarSpec | None = None,
                  occupancy: OccupancySpec | None = None, seed: int = 0, key: str = "env.map",
-                 precision: str = "auto", cuda_graph: bool = True):
+                 precision: str = "auto", cuda_graph: bool = True, pad_channels: int = 0, compile: bool = False):
         from ..perception.compressor import load_compressor
         from ..perception.inference import FastCompressor
 
@@ -143,7 +145,7 @@ class PerceivedMap:
         """The last cropped occupancy grids (a view). Shape: (N, bins, nx, ny) uint8."""
         self.out = torch.zeros(n, layers, occ.nx, occ.ny, dtype=torch.float32, device=tdev)
         """The last predicted layers, world z [m]. Shape: (N, layers, nx, ny)."""
-        self.compressor = FastCompressor(self.model, tdev, precision)
+        self.compressor = FastCompressor(self.model, tdev, precision, pad_channels=pad_channels, compile=compile)
         """The inference path (``precision`` "auto": bf16 on CUDA, fp32 on CPU)."""
         if cuda_graph:
             self.compressor.capture(self.occupancy)  # the crop writes this buffer in place: no copy per step
@@ -158,7 +160,8 @@ class PerceivedMap:
         spec = MapSpec(tuple(map_cfg.size), map_cfg.resolution, map_cfg.layers)
         return cls(scene, num_envs, map_cfg.compressor_checkpoint, spec, step_dt, map_cfg.lidar_rate_hz,
                    LidarSpec(points_per_frame=int(map_cfg.lidar_points_per_frame)), seed=seed, key=key,
-                   precision=map_cfg.compressor_precision, cuda_graph=map_cfg.compressor_cuda_graph)
+                   precision=map_cfg.compressor_precision, cuda_graph=map_cfg.compressor_cuda_graph,
+                   pad_channels=map_cfg.compressor_pad_channels, compile=map_cfg.compressor_compile)
 
     @torch.no_grad()
     def update(self, base_pos: torch.Tensor, base_quat: torch.Tensor, reset_mask: torch.Tensor | None = None,
