@@ -82,3 +82,26 @@ def test_minibatch_steps_read_nothing_back_to_the_host(tmp_path):
     perms = torch.stack([torch.randperm(flat.shape[0])])
     calls = host_reads(lambda: trainer._epochs(flat, perms), allowed={"_set_optimizer_lr", "_single_tensor_adam"})
     assert not calls, calls
+
+
+def test_warmup_is_undone_so_the_first_replay_is_the_first_update(tmp_path):
+    """UpdateGraph's warm-up steps are undone by ``restore``: afterwards an update computes what a fresh trainer's
+    first update does (networks, Adam state, learning rate)."""
+    from quadwarp.learn.update_graph import restore, snapshot
+
+    a = trainer_for(tmp_path, "cpu", False, "a")
+    b = trainer_for(tmp_path, "cpu", False, "b")
+    batch, _ = a.collect()
+    saved = snapshot(a)
+    a.gae(batch)
+    flat = batch.exclude("next").reshape(-1)
+    a._epochs(flat, torch.stack([torch.randperm(flat.shape[0])]))  # the warm-up: params, Adam state and lr move
+    assert a.optimizer.state and not torch.equal(a.model.policy_net.log_std, b.model.policy_net.log_std)
+    restore(a, saved)
+    torch.manual_seed(3)
+    sa = a.update(batch.clone())
+    torch.manual_seed(3)
+    sb = b.update(batch.clone())
+    assert sa == pytest.approx(sb, rel=1e-5, abs=1e-7)
+    for (name, x), y in zip(a.model.state_dict().items(), b.model.state_dict().values()):
+        torch.testing.assert_close(x, y, msg=name)

@@ -34,7 +34,7 @@ class UpdateGraph:
         """Static rollout (flattened, without "next"): each replay reads it."""
         self.perms = perms.clone()
         """Static permutations, one row per epoch."""
-        saved = self._snapshot()
+        saved = snapshot(trainer)
         side = torch.cuda.Stream(device)
         side.wait_stream(torch.cuda.current_stream(device))
         try:
@@ -54,7 +54,7 @@ class UpdateGraph:
                 """Static statistics sums the replay writes."""
         finally:
             torch.cuda.current_stream(device).synchronize()
-            self._restore(saved)
+            restore(trainer, saved)
 
     def fits(self, flat: TensorDictBase) -> bool:
         """Whether ``flat`` has the captured batch size and keys."""
@@ -68,27 +68,31 @@ class UpdateGraph:
         self.graph.replay()
         return self.sums
 
-    # --- undoing the warm-up -------------------------------------------------------------------
 
-    def _snapshot(self) -> dict:
-        t = self.trainer
-        opt = {id(p): {k: v.clone() for k, v in st.items() if torch.is_tensor(v)}
-               for p, st in t.optimizer.state.items()}
-        return {"model": {k: v.clone() for k, v in t.model.state_dict().items()}, "opt": opt, "lr": t._lr.clone()}
+# --- undoing the warm-up ---------------------------------------------------------------------------
 
-    @torch.no_grad()
-    def _restore(self, saved: dict) -> None:
-        """Put back the networks, the learning rate and the optimizer state in place (the graph keeps pointers to
-        them); state the warm-up created is zeroed, i.e. fresh."""
-        t = self.trainer
-        for k, v in t.model.state_dict().items():
-            v.copy_(saved["model"][k])
-        t._lr.copy_(saved["lr"])
-        for p, st in t.optimizer.state.items():
-            before = saved["opt"].get(id(p), {})
-            for k, v in st.items():
-                if torch.is_tensor(v):
-                    v.copy_(before[k]) if k in before else v.zero_()
-        for p in t.model.parameters():
-            if p.grad is not None:
-                p.grad.zero_()
+
+def snapshot(trainer: "PPOTrainer") -> dict:
+    """Copies of the trainer's network tensors, optimizer state and learning rate, for ``restore``."""
+    opt = {id(p): {k: v.clone() for k, v in st.items() if torch.is_tensor(v)}
+           for p, st in trainer.optimizer.state.items()}
+    return {"model": {k: v.clone() for k, v in trainer.model.state_dict().items()}, "opt": opt,
+            "lr": trainer._lr.clone()}
+
+
+@torch.no_grad()
+def restore(trainer: "PPOTrainer", saved: dict) -> None:
+    """Put back what ``snapshot`` saved, in place (a captured graph keeps pointers to these tensors); optimizer state
+    made since (Adam's moments and step count, made lazily by the first step) is zeroed, which Adam treats as fresh;
+    gradients are zeroed."""
+    for k, v in trainer.model.state_dict().items():
+        v.copy_(saved["model"][k])
+    trainer._lr.copy_(saved["lr"])
+    for p, st in trainer.optimizer.state.items():
+        before = saved["opt"].get(id(p), {})
+        for k, v in st.items():
+            if torch.is_tensor(v):
+                v.copy_(before[k]) if k in before else v.zero_()
+    for p in trainer.model.parameters():
+        if p.grad is not None:
+            p.grad.zero_()
