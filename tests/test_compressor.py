@@ -113,6 +113,22 @@ def test_augment_shapes_and_seeding():
     assert torch.equal(a, b) and not torch.equal(a, c) and not torch.equal(a, occ)
 
 
+def test_augment_height_noise_moves_voxels_within_their_column():
+    from quadwarp.perception.augment import AugmentConfig
+    from quadwarp.profiling import host_reads
+
+    occ = torch.zeros(2, 100, 20, 10, dtype=torch.uint8)
+    occ[:, 50, 3, 4] = 1  # one voxel a column, in two columns of each grid
+    occ[:, 10, 7, 2] = 1
+    only_height = AugmentConfig(drop_prob=0.0, blobs=0, salt_prob=0.0, height_sigma_bins=2.0)
+    moved = torch.stack([augment(occ, only_height, seed=s) for s in range(40)])  # (40, 2, 100, 20, 10)
+    assert (moved.sum(2) == occ.sum(1)).all()  # one voxel a column, still in its column
+    bins = moved[:, :, :, 3, 4].argmax(2).float() - 50
+    assert bins.abs().max() <= 10 and 1.0 < bins.std() < 3.0 and bins.abs().max() > 0
+    calls = host_reads(lambda: augment(occ, seed=0))  # a training step's augmentation does not sync the host
+    assert not calls, calls
+
+
 @pytest.mark.parametrize("stem", ["none", "1x1"])
 def test_unet_shape_and_overfit(stem):
     torch.manual_seed(0)

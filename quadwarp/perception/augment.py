@@ -36,13 +36,13 @@ def augment(occ: torch.Tensor, cfg: AugmentConfig | None = None, seed: int | Non
     g = generator
     b, k, nx, ny = occ.shape
     x = occ > 0
-    # Gaussian noise on heights: move every occupied voxel by a rounded Gaussian number of bins
+    # Gaussian noise on heights: move every occupied voxel by a rounded Gaussian number of bins (dense over all
+    # voxels, empty ones move nothing: no data-dependent shapes, so no host sync in a training step)
     if cfg.height_sigma_bins > 0:
-        idx = x.nonzero(as_tuple=True)
-        shift = torch.round(torch.randn(idx[0].shape, generator=g, device=occ.device) * cfg.height_sigma_bins)
-        kk = (idx[1] + shift.long()).clamp_(0, k - 1)
-        x = torch.zeros_like(x)
-        x[idx[0], kk, idx[2], idx[3]] = True
+        shift = torch.round(torch.randn(x.shape, generator=g, device=occ.device) * cfg.height_sigma_bins).long()
+        kk = (torch.arange(k, device=occ.device)[None, :, None, None] + shift).clamp_(0, k - 1)
+        moved = torch.zeros(x.shape, device=occ.device)
+        x = moved.scatter_add_(1, kk, x.float()) > 0
     if cfg.drop_prob > 0:
         x &= torch.rand(x.shape, generator=g, device=occ.device) >= cfg.drop_prob
     if cfg.blobs > 0:

@@ -157,7 +157,8 @@ def train(cfg: TrainConfig, log=print) -> Path:
     bins = tr["occupancy"].shape[1]
     model_cfg = {"bins": bins, "layers": tr["maps"].shape[1], "width": cfg.width, "stem": cfg.stem}
     model = TerrainCompressor(**model_cfg).to(device)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    # fused on CUDA: one kernel for the whole update
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, fused=device.type == "cuda")
     n = tr["occupancy"].shape[0]
     steps_per_epoch = max(1, math.ceil(n / cfg.batch_size))
     total = cfg.epochs * steps_per_epoch
