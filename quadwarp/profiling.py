@@ -100,21 +100,26 @@ HOST_READS = frozenset({"item", "tolist", "__bool__", "__int__", "__float__", "_
                         "masked_select", "unique"})
 """Torch calls that copy a tensor's value to the host: a device sync on CUDA, and illegal while a CUDA graph is being
 captured."""
+HOST_DATA = frozenset({"tensor", "as_tensor"})
+"""Torch calls that make a tensor from host data (Python numbers, lists, arrays): on CUDA a blocking copy to the
+device, also illegal during capture. Flagged only when given such data (``as_tensor`` of a tensor is no copy)."""
 
 
 def host_reads(fn: Callable[[], object], allowed: frozenset[str] | set[str] = frozenset()) -> list[str]:
-    """Run ``fn`` and list its torch calls of ``HOST_READS`` (each with the five innermost frames that made it), except
-    those made from inside a function named in ``allowed``. Works on the CPU: a loop that reads nothing back there
+    """Run ``fn`` and list its torch calls of ``HOST_READS``, and of ``HOST_DATA`` on host data (each with the five
+    innermost frames that made it), except those made from inside a function named in ``allowed``. Works on the CPU: a loop that reads nothing back there
     reads nothing back on a GPU either (unless it branches on the device), so host syncs are found without one."""
     import traceback
 
+    import torch
     from torch.overrides import TorchFunctionMode
 
     calls: list[str] = []
 
     class Probe(TorchFunctionMode):
         def __torch_function__(self, func, types, args=(), kwargs=None):
-            if getattr(func, "__name__", "") in HOST_READS:
+            name = getattr(func, "__name__", "")
+            if name in HOST_READS or (name in HOST_DATA and args and not isinstance(args[0], torch.Tensor)):
                 frames = traceback.extract_stack()[:-1]
                 if not any(f.name in allowed for f in frames):
                     calls.append(f"{func.__name__}: " + " < ".join(

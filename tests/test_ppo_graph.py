@@ -73,14 +73,16 @@ def test_graphed_update_matches_eager_update(tmp_path):
 
 
 def test_minibatch_steps_read_nothing_back_to_the_host(tmp_path):
-    """What the CUDA graph captures (``_epochs``) must not copy tensors to the host; on the CPU the optimizer takes
-    the learning rate as a float (``_set_optimizer_lr``) and non-fused Adam reads its step count, both CPU-only."""
+    """What the CUDA graph captures (``_epochs``) must not copy tensors to or from the host; on the CPU the optimizer
+    takes the learning rate as a float (``_set_optimizer_lr``) and non-fused Adam keeps its step count on the host
+    (``_init_group`` makes it, ``_single_tensor_adam`` reads it), all CPU-only (fused Adam on CUDA does neither)."""
     trainer = trainer_for(tmp_path, "cpu", False, "probe")
     batch, _ = trainer.collect()
     trainer.gae(batch)
     flat = batch.exclude("next").reshape(-1)
     perms = torch.stack([torch.randperm(flat.shape[0])])
-    calls = host_reads(lambda: trainer._epochs(flat, perms), allowed={"_set_optimizer_lr", "_single_tensor_adam"})
+    cpu_only = {"_set_optimizer_lr", "_single_tensor_adam", "_init_group"}
+    calls = host_reads(lambda: trainer._epochs(flat, perms), allowed=cpu_only)
     assert not calls, calls
 
 

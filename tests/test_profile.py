@@ -111,6 +111,7 @@ def test_host_reads_finds_value_copies_and_skips_allowed_functions():
     def allowed_reader():
         return x.max().item()
 
-    calls = host_reads(lambda: (branchy(), allowed_reader(), x * 2), allowed={"allowed_reader"})
-    assert [c.split(":")[0] for c in calls] == ["__bool__", "__float__", "tolist"], calls
+    calls = host_reads(lambda: (branchy(), allowed_reader(), x * 2, torch.as_tensor(x), torch.tensor([1.0, 2.0])),
+                       allowed={"allowed_reader"})
+    assert [c.split(":")[0] for c in calls] == ["__bool__", "__float__", "tolist", "tensor"], calls
     assert host_reads(lambda: (x * 2).sum()) == []
