@@ -13,6 +13,7 @@ from quadwarp.learn import ppo as ppo_module
 from quadwarp.learn.models import ModelConfig
 from quadwarp.learn.ppo import PPOConfig, PPOTrainer, gaussian_entropy
 from quadwarp.learn.toy_env import ToyLocomotionEnv
+from quadwarp.learn.update_graph import GraphUnsafe
 from quadwarp.profiling import host_reads
 
 SMALL_MODEL = dict(actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], map_channels=[8, 16], map_features=16)
@@ -39,8 +40,8 @@ def test_failed_capture_falls_back_to_eager_steps(tmp_path, monkeypatch, capsys)
     reference = trainer_for(tmp_path, "cpu", False, "b")
     trainer._graphed = True  # as on CUDA; the capture then fails
 
-    def refuse(*args, **kwargs):
-        raise RuntimeError("operation not permitted when stream is capturing")
+    def refuse(*args, **kwargs):  # what UpdateGraph raises when its warm-up finds a host sync
+        raise GraphUnsafe("the minibatch steps sync the host: called a synchronizing CUDA operation")
 
     monkeypatch.setattr(ppo_module, "UpdateGraph", refuse)
     batch, _ = trainer.collect()

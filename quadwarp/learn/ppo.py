@@ -30,7 +30,7 @@ from .checkpoint import env_state, rng_state, seed_everything, set_rng_state
 from .distributed import all_reduce_grads, distributed_info, resolve_device
 from .metrics import MetricsLog, flatten_scalars, format_row
 from .models import ActorCritic, ModelConfig
-from .update_graph import UpdateGraph
+from .update_graph import GraphUnsafe, UpdateGraph
 
 
 @dataclass
@@ -274,10 +274,10 @@ class PPOTrainer:
             if self._graph is None or not self._graph.fits(flat):
                 try:
                     self._graph = UpdateGraph(self, flat, perms)
-                except RuntimeError as err:  # e.g. an op that syncs the host: eager from now on
+                except GraphUnsafe as err:  # found before capturing: eager from now on
                     self._graphed, self._graph = False, None
                     if self.rank == 0:
-                        print(f"[ppo] CUDA graph capture of the update failed, updating eagerly: {err}",
+                        print(f"[ppo] the update cannot replay from a CUDA graph, updating eagerly: {err}",
                               file=sys.stderr, flush=True)
             if self._graph is not None:
                 sums = self._graph.replay(flat, perms)

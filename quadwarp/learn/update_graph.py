@@ -18,13 +18,18 @@ if TYPE_CHECKING:
     from .ppo import PPOTrainer
 
 
+class GraphUnsafe(RuntimeError):
+    """The minibatch steps synchronise with the host, so they cannot be captured; found before capturing, so eager
+    updates still work."""
+
+
 class UpdateGraph:
     """``trainer._epochs`` captured for rollouts shaped like ``flat`` and permutations shaped like ``perms``.
 
     Capture needs warm-up steps (cuDNN autotuning, the optimizer's lazily made state); they run on a copy of the
     data and are then undone, so the networks, the optimizer state and the learning rate are what they were before:
-    the first replay makes the first update. Raises ``RuntimeError`` if something in the steps cannot be captured
-    (the trainer then stays eager).
+    the first replay makes the first update. Raises ``GraphUnsafe`` if the warm-up finds a host sync (nothing was
+    captured: the trainer goes on eagerly), ``RuntimeError`` if the capture itself fails.
     """
 
     def __init__(self, trainer: "PPOTrainer", flat: TensorDictBase, perms: torch.Tensor, warmup_epochs: int = 1):
@@ -45,15 +50,26 @@ class UpdateGraph:
             try:
                 with torch.cuda.stream(side):
                     trainer._epochs(self.flat, self.perms[:warmup_epochs])
+            except RuntimeError as err:
+                raise GraphUnsafe(f"the minibatch steps sync the host: {err}") from err
             finally:
                 torch.cuda.set_sync_debug_mode(mode)
             torch.cuda.current_stream(device).wait_stream(side)
             self.graph = torch.cuda.CUDAGraph()
-            with torch.cuda.graph(self.graph):
-                self.sums = trainer._epochs(self.flat, self.perms)
-                """Static statistics sums the replay writes."""
+            try:
+                with torch.cuda.graph(self.graph):
+                    self.sums = trainer._epochs(self.flat, self.perms)
+                    """Static statistics sums the replay writes."""
+            except RuntimeError as err:
+                raise RuntimeError(
+                    f"CUDA graph capture of the PPO update failed ({err}). A failed capture leaves torch's CUDA "
+                    "random generator unusable, so this process cannot go on with eager updates: run again with "
+                    "ppo.cuda_graph=false") from err
         finally:
-            torch.cuda.current_stream(device).synchronize()
+            try:  # the warm-up's side stream included
+                torch.cuda.synchronize(device)
+            except RuntimeError:  # after a failed capture, the capture's error is the one to report
+                pass
             restore(trainer, saved)
 
     def fits(self, flat: TensorDictBase) -> bool:
