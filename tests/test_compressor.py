@@ -179,6 +179,19 @@ def test_dataset_end_to_end(tiny_dataset):
     assert all("skipped" in line for line in log)  # resumes: nothing redone
 
 
+def test_validation_rows_are_whole_train_terrains(tiny_dataset):
+    from quadwarp.perception.dataset import validation_rows
+
+    out, manifest = tiny_dataset
+    rows, per = manifest["splits"]["train"]["count"], manifest["spec"]["robots_per_terrain"]
+    assert validation_rows(out, rows, 0.05) == per  # at least one terrain
+    assert validation_rows(out, rows, 0.5) == round(rows // per * 0.5) * per
+    assert validation_rows(out, rows, 0.99) == rows - per  # at least one left to train on
+    assert validation_rows(out, rows, 0.0) == 0 and validation_rows(out, per, 0.5) == 0
+    with pytest.raises(ValueError, match="validation fraction"):
+        validation_rows(out, rows, 1.0)
+
+
 def test_malformed_dataset_errors(tiny_dataset, tmp_path):
     out, manifest = tiny_dataset
     with pytest.raises(DatasetError, match="manifest.json"):
@@ -204,7 +217,11 @@ def test_train_eval_and_figure(tiny_dataset, tmp_path):
     out, _ = tiny_dataset
     run = train(TrainConfig(data=str(out), out=str(tmp_path / "runs"), epochs=2, batch_size=8, width=8),
                 log=lambda s: None)
-    assert (run / "metrics.csv").read_text().count("\n") >= 3  # header + one row an epoch
+    lines = (run / "metrics.csv").read_text().splitlines()
+    assert len(lines) == 3 and "val_mae" in lines[0]  # header + one row an epoch
+    row = dict(zip(lines[0].split(","), lines[-1].split(",")))
+    assert float(row["val_mae"]) > 0 and float(row["test_mae"]) > 0
+    assert torch.load(run / "best.pt", weights_only=True)["epoch"] in (1, 2)
     ckpt = torch.load(run / "best.pt", weights_only=True)
     assert "model" in ckpt and isinstance(load_compressor(run / "best.pt"), TerrainCompressor)
     result = evaluate(run / "best.pt", out, timing_batch=64)

@@ -36,6 +36,8 @@ def register(sub) -> None:
     t.add_argument("--device", default="cpu", help="torch device: cpu or cuda (default: cpu)")
     t.add_argument("--out", default="runs/compressor", help="run root (default: runs/compressor)")
     t.add_argument("--seed", type=int, default=0, help="seed (default: 0)")
+    t.add_argument("--val-fraction", type=float, default=0.05,
+                   help="train terrains held out to pick best.pt (default: 0.05; 0: best.pt is the last epoch)")
     t.set_defaults(run=run_train)
 
     e = cs.add_parser("eval", help="evaluate a checkpoint; prints JSON")
@@ -85,7 +87,8 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from ..perception.compressor import TrainConfig, train
 
     run = train(TrainConfig(data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size,
-                            width=args.width, stem=args.stem, device=args.device, seed=args.seed),
+                            width=args.width, stem=args.stem, device=args.device, seed=args.seed,
+                            val_fraction=args.val_fraction),
                 log=lambda s: print(s, flush=True))
     print(json.dumps({"run": str(run), "checkpoint": str(run / "best.pt")}))
     return 0

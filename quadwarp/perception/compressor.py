@@ -1,10 +1,11 @@
 """The terrain compressor: a small UNet from occupancy grids (bins as channels over XY) to 3-layer relative heights.
 
 ``train(cfg)`` fits it with an L1 loss (AdamW, cosine LR, occupancy augmentation) and writes
-``runs/compressor/<time>/`` (config.json, metrics.csv, last.pt, best.pt; checkpoints load with
-``torch.load(weights_only=True)``). ``evaluate(checkpoint, data_dir)`` reports MAE per layer and overall on
-both splits, MAE on cells the sensor never hit, and inference time for 4096 grids, through the fast inference
-path of ``inference.FastCompressor`` (folded BatchNorm, channels_last, bf16, CUDA graph).
+``runs/compressor/<time>/`` (config.json, metrics.csv, last.pt, best.pt: the epoch of lowest MAE on held-out train
+terrains, never on the test split; checkpoints load with ``torch.load(weights_only=True)``).
+``evaluate(checkpoint, data_dir)`` reports MAE per layer and overall on both splits, MAE on cells the sensor never
+hit, and inference time for 4096 grids, through the fast inference path of ``inference.FastCompressor`` (folded
+BatchNorm, channels_last, bf16, CUDA graph).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from torch.nn import functional as F
 
 from ..fileio import atomic_torch_save
 from .augment import AugmentConfig, augment
-from .dataset import load_split
+from .dataset import load_split, validation_rows
 from .inference import FastCompressor, inference_ms, resolve_precision
 
 
@@ -104,6 +105,10 @@ class TrainConfig:
     """Torch device: cpu or cuda."""
     seed: int = 0
     """Seed of initialisation, batching and augmentation."""
+    val_fraction: float = 0.05
+    """Train-split terrains held out for validation (whole terrains, the last ones): ``best.pt`` is the epoch of
+    lowest validation MAE, so the test split is never used to pick the checkpoint. 0: no validation, best.pt is the
+    last epoch."""
     augment: bool = True
     """Apply occupancy augmentation to training batches."""
     aug: AugmentConfig = field(default_factory=AugmentConfig)
@@ -152,8 +157,14 @@ def train(cfg: TrainConfig, log=print) -> Path:
         raise ValueError(f"stem must be one of {STEMS}, got {cfg.stem!r}")
     device = _torch_device(cfg.device)
     torch.manual_seed(cfg.seed)
-    tr = _to_device(load_split(cfg.data, "train"), device)
+    arrays = load_split(cfg.data, "train")
+    n_val = validation_rows(cfg.data, arrays["occupancy"].shape[0], cfg.val_fraction)
+    n_fit = arrays["occupancy"].shape[0] - n_val
+    tr = _to_device({k: v[:n_fit] for k, v in arrays.items()}, device)
+    va = _to_device({k: v[n_fit:] for k, v in arrays.items()}, device) if n_val else None
     te = _to_device(load_split(cfg.data, "test"), device)
+    log(f"{n_fit} training pairs, {n_val} validation pairs (held-out train terrains), "
+        f"{te['occupancy'].shape[0]} test pairs")
     bins = tr["occupancy"].shape[1]
     model_cfg = {"bins": bins, "layers": tr["maps"].shape[1], "width": cfg.width, "stem": cfg.stem}
     model = TerrainCompressor(**model_cfg).to(device)
@@ -172,7 +183,7 @@ def train(cfg: TrainConfig, log=print) -> Path:
     best, t0, step = float("inf"), time.time(), 0
     with open(run / "metrics.csv", "w", newline="") as fcsv:
         writer = csv.writer(fcsv)
-        writer.writerow(["epoch", "step", "train_l1", "test_mae", "test_mae_hidden", "lr", "time_s"])
+        writer.writerow(["epoch", "step", "train_l1", "val_mae", "test_mae", "test_mae_hidden", "lr", "time_s"])
         for epoch in range(1, cfg.epochs + 1):
             model.train()
             perm = torch.randperm(n, generator=gen, device=device)
@@ -189,19 +200,20 @@ def train(cfg: TrainConfig, log=print) -> Path:
                 sched.step()
                 step += 1
                 loss_sum += loss.detach().double() * len(idx)
-            metrics = _errors(model, te)
-            row = [epoch, step, float(loss_sum) / n, metrics["mae"], metrics["mae_hidden"], sched.get_last_lr()[0],
-                   time.time() - t0]
+            metrics = _errors(model, te)  # the curve only: checkpoints are picked on validation
+            val = _errors(model, va)["mae"] if va is not None else float("nan")
+            row = [epoch, step, float(loss_sum) / n, val, metrics["mae"], metrics["mae_hidden"],
+                   sched.get_last_lr()[0], time.time() - t0]
             writer.writerow(row)
             fcsv.flush()
-            ckpt = {"model": model.state_dict(), "model_cfg": model_cfg, "epoch": epoch, "test_mae": metrics["mae"],
-                    "train_config": json.loads(json.dumps(asdict(cfg)))}
+            ckpt = {"model": model.state_dict(), "model_cfg": model_cfg, "epoch": epoch, "val_mae": val,
+                    "test_mae": metrics["mae"], "train_config": json.loads(json.dumps(asdict(cfg)))}
             atomic_torch_save(ckpt, run / "last.pt")
-            if metrics["mae"] < best:
-                best = metrics["mae"]
+            if va is None or val < best:
+                best = val if va is not None else best
                 atomic_torch_save(ckpt, run / "best.pt")
-            log(f"epoch {epoch}/{cfg.epochs}: train L1 {row[2]:.4f} m, test MAE {metrics['mae']:.4f} m "
-                f"(hidden {metrics['mae_hidden']:.4f}), {row[-1]:.1f} s")
+            log(f"epoch {epoch}/{cfg.epochs}: train L1 {row[2]:.4f} m, validation MAE {val:.4f} m, test MAE "
+                f"{metrics['mae']:.4f} m (hidden {metrics['mae_hidden']:.4f}), {row[-1]:.1f} s")
     return run
 
 

@@ -199,6 +199,20 @@ def build_dataset(cfg: DatasetConfig, log=print) -> dict:
     return manifest
 
 
+def validation_rows(data_dir: str | os.PathLike, rows: int, fraction: float) -> int:
+    """How many trailing rows of the train split (``rows`` of them) to hold out for validation: ``fraction`` of its
+    terrains, whole terrains (rows are grouped by terrain, ``robots_per_terrain`` each, and terrain kinds cycle, so
+    the tail holds every kind), at least one and leaving at least one to train on; 0 if ``fraction`` is 0 or there
+    are fewer than two terrains."""
+    if not 0.0 <= fraction < 1.0:
+        raise ValueError(f"validation fraction must be in [0, 1), got {fraction}")
+    per = int(json.loads((Path(data_dir) / "manifest.json").read_text())["spec"]["robots_per_terrain"])
+    terrains = rows // per
+    if fraction == 0.0 or terrains < 2:
+        return 0
+    return min(max(1, round(terrains * fraction)), terrains - 1) * per
+
+
 def load_split(data_dir: str | os.PathLike, split: str) -> dict[str, np.ndarray]:
     """Arrays (occupancy, maps, visible) of one split, checked against the manifest; raises DatasetError."""
     root = Path(data_dir)
