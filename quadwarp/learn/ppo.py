@@ -257,10 +257,14 @@ class PPOTrainer:
     # --- update ------------------------------------------------------------------------------
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
-        """Normalizer update, GAE, then epochs of minibatch PPO steps; returns mean loss statistics."""
+        """GAE, epochs of minibatch PPO steps, then the normalizer update; returns mean loss statistics.
+
+        As in rsl_rl, the observation normalizers take in the rollout only after the minibatch steps: the steps see
+        the observations normalized as the rollout's actions were drawn, so the ratios and the KL that sets the
+        learning rate measure the change of the networks alone (updated first, a normalizer shift would count as
+        policy change and, with few robots, drive the adaptive learning rate to its floor)."""
         cfg = self.cfg
         self.model.train()
-        self.model.update_normalizers(batch)
         with torch.no_grad():
             self.gae(batch)
             if cfg.normalize_advantage:
@@ -283,6 +287,7 @@ class PPOTrainer:
                 sums = self._graph.replay(flat, perms)
         if not self._graphed:
             sums = self._epochs(flat, perms)
+        self.model.update_normalizers(batch)
         # one host sync for every statistic of the update
         n_updates = cfg.num_learning_epochs * cfg.num_mini_batches
         values = torch.cat([sums, self._lr.to(sums.dtype).reshape(1),
