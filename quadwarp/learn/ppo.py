@@ -94,8 +94,9 @@ class PPOConfig:
     resume: use ``--resume`` for that). None: random initialization."""
     cuda_graph: bool = True
     """On CUDA (one process): replay the whole update (every epoch's minibatch steps: loss, backward, gradient clip,
-    Adam, KL-adaptive learning rate) from one CUDA graph, captured at the first update; falls back to eager steps,
-    with a notice, if capture fails. The update computes the same as the eager one."""
+    Adam, KL-adaptive learning rate) from one CUDA graph, captured at the first update. It computes the same as the
+    eager update. If the warm-up before capturing finds a host sync, training goes on eagerly with a notice; if the
+    capture itself fails, training stops with an error that says to set this false."""
     tf32: bool = True
     """On CUDA: TF32 matmuls and convolutions (Ampere and later; ~1e-3 relative precision, several times faster) and
     cuDNN autotuning for the fixed minibatch shapes. Process-wide settings."""
@@ -191,7 +192,7 @@ class PPOTrainer:
         # makes CPU Adam many times slower)
         self._lr_on_device = self.device.type == "cuda"
         self._graphed = self._lr_on_device and cfg.cuda_graph and self.world_size == 1
-        """Whether updates replay a CUDA graph (until a capture fails)."""
+        """Whether updates replay a CUDA graph (until the warm-up of a capture finds a host sync)."""
         self._graph: UpdateGraph | None = None
         lr = self._lr if self._lr_on_device else cfg.learning_rate
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=lr, fused=self._lr_on_device,

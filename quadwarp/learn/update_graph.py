@@ -1,10 +1,11 @@
 """The PPO update as one CUDA graph: every epoch's minibatch steps (gather, ClipPPOLoss forward, backward, gradient
 clip, fused Adam, KL-adaptive learning rate) captured once and replayed every iteration.
 
-Eager, those steps are bound by the host launching a few thousand small kernels: about 19 ms a minibatch at 4096
-robots on an H100, 0.385 s of a 0.715 s training iteration (``quadwarp bench env``). A replay launches them all at
-once. The graph reads the rollout and the epochs' permutations from static buffers that each update refills, and
-writes its statistics to a static vector.
+Eager, those steps took about 19 ms a minibatch at 4096 robots on an H100, 0.385 s of a 0.715 s training iteration
+(``quadwarp bench env``), for a few milliseconds of GPU work: the host launching hundreds of small kernels a step
+(and, then, three host syncs a minibatch, since removed). A replay launches them all at once. The graph reads the
+rollout and the epochs' permutations from static buffers that each update refills, and writes its statistics to a
+static vector.
 """
 
 from __future__ import annotations
