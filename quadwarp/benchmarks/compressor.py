@@ -38,8 +38,8 @@ def run(widths: list[int], stems: list[str], precisions: list[str], batch: int, 
         pad_channels: tuple[int, ...] = (0,), profile_top: int = 0, compile_modes: tuple[bool, ...] = (False,)
         ) -> Iterator[dict]:
     """Rows of the benchmark, one per (stem, width, pad_channels, precision, compile); ``plain_fp32_ms``: the eval-mode
-    model as trained (nothing folded, NCHW; cudnn.benchmark is on from the first ``FastCompressor`` on). ``profile_top`` > 0
-    adds each row's most expensive device kernels of one eager call (``top_kernels``)."""
+    model as trained (nothing folded, NCHW; cudnn.benchmark is on from the first ``FastCompressor`` on).
+    ``profile_top`` > 0 adds each row's most expensive device kernels of one eager call (``top_kernels``)."""
     from ..profiling import top_kernels
 
     dev = torch.device(device)

@@ -100,7 +100,8 @@ def run_eval(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     result = evaluate(args.checkpoint, args.data, args.device, timing_batch=args.timing_batch,
                       precision=args.precision, cuda_graph=args.cuda_graph, channels_last=args.channels_last,
-                      pad_channels=args.pad_channels, compile=args.compile, log=lambda s: print(s, file=sys.stderr, flush=True))
+                      pad_channels=args.pad_channels, compile=args.compile,
+                      log=lambda s: print(s, file=sys.stderr, flush=True))
     print(json.dumps(result, indent=1))
     return 0
 

@@ -209,8 +209,8 @@ def train(cfg: TrainConfig, log=print) -> Path:
             ckpt = {"model": model.state_dict(), "model_cfg": model_cfg, "epoch": epoch, "val_mae": val,
                     "test_mae": metrics["mae"], "train_config": json.loads(json.dumps(asdict(cfg)))}
             atomic_torch_save(ckpt, run / "last.pt")
-            if va is None or val < best:
-                best = val if va is not None else best
+            if va is None or val < best:  # without validation, best.pt is the last epoch
+                best = val
                 atomic_torch_save(ckpt, run / "best.pt")
             log(f"epoch {epoch}/{cfg.epochs}: train L1 {row[2]:.4f} m, validation MAE {val:.4f} m, test MAE "
                 f"{metrics['mae']:.4f} m (hidden {metrics['mae_hidden']:.4f}), {row[-1]:.1f} s")
