@@ -107,8 +107,9 @@ device, also illegal during capture. Flagged only when given such data (``as_ten
 
 def host_reads(fn: Callable[[], object], allowed: frozenset[str] | set[str] = frozenset()) -> list[str]:
     """Run ``fn`` and list its torch calls of ``HOST_READS``, and of ``HOST_DATA`` on host data (each with the five
-    innermost frames that made it), except those made from inside a function named in ``allowed``. Works on the CPU: a loop that reads nothing back there
-    reads nothing back on a GPU either (unless it branches on the device), so host syncs are found without one."""
+    innermost frames that made it), except those made from inside a function named in ``allowed``. Works on the CPU:
+    a loop that reads nothing back there reads nothing back on a GPU either (unless it branches on the device), so
+    host syncs are found without one."""
     import traceback
 
     import torch

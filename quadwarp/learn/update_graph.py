@@ -3,9 +3,9 @@ clip, fused Adam, KL-adaptive learning rate) captured once and replayed every it
 
 Eager, those steps took about 19 ms a minibatch at 4096 robots on an H100, 0.385 s of a 0.715 s training iteration
 (``quadwarp bench env``), for small networks on 24,576 samples: host-bound, launching hundreds of small kernels a
-step (and, then, waiting on three host syncs a minibatch, since removed). A replay launches them all at once. The graph reads the
-rollout and the epochs' permutations from static buffers that each update refills, and writes its statistics to a
-static vector.
+step (and, then, waiting on three host syncs a minibatch, since removed). A replay launches them all at once. The
+graph reads the rollout and the epochs' permutations from static buffers that each update refills, and writes its
+statistics to a static vector.
 """
 
 from __future__ import annotations
