@@ -118,6 +118,12 @@ def test_normalizer_matches_batch_moments_and_freezes_in_eval():
     norm.eval()
     norm.update(torch.zeros(10, 3))
     assert norm.count == 1000
+    norm.train()
+    norm.update(torch.zeros(0, 3))  # an empty batch changes nothing
+    assert norm.count == 1000 and torch.isfinite(norm.mean).all()
+    from quadwarp.profiling import host_reads
+
+    assert host_reads(lambda: norm.update(x[:50])) == []  # no host sync in a training update
 
 
 def test_actor_critic_without_map_and_map_encoder_shape():

@@ -40,14 +40,17 @@ class RunningNormalizer(nn.Module):
         if not self.training:
             return
         x = x.detach().reshape(-1, *self.mean.shape).to(torch.float64)
-        n = torch.tensor(float(x.shape[0]), dtype=torch.float64, device=x.device)
+        n: float | torch.Tensor = float(x.shape[0])
         s1, s2 = x.sum(0), (x * x).sum(0)
         if torch.distributed.is_available() and torch.distributed.is_initialized():
             # sums (not means) so ranks with different batch sizes weigh correctly
-            flat = torch.cat([n.reshape(1), s1.reshape(-1), s2.reshape(-1)])
+            flat = torch.cat([torch.full((1,), n, dtype=torch.float64, device=x.device), s1.reshape(-1),
+                              s2.reshape(-1)])
             torch.distributed.all_reduce(flat)
             n, s1, s2 = flat[0], flat[1:1 + s1.numel()].view_as(s1), flat[1 + s1.numel():].view_as(s2)
-        if n <= 0:
+            if n <= 0:  # every rank's batch empty (a host sync, in distributed runs only)
+                return
+        elif n == 0:  # the count is a host number here: no sync
             return
         batch_mean = s1 / n
         batch_var = (s2 / n - batch_mean ** 2).clamp_min(0.0)
