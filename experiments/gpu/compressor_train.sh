@@ -8,8 +8,9 @@
 set -o pipefail
 mkdir -p ~/compout
 DATA=${COMP_DATA:-$HOME/data/comp}
-python -m quadwarp compressor dataset --out "$DATA" --samples "${SAMPLES:-128000}" --robots-per-terrain 64 --frames 20 \
-  --points 4000 --device cuda --seed 0 2>&1 | tail -3
+# a finished dataset (its manifest is written last), e.g. one carried from home, is used as it is
+[ -f "$DATA/manifest.json" ] || python -m quadwarp compressor dataset --out "$DATA" --samples "${SAMPLES:-128000}" \
+  --robots-per-terrain 64 --frames 20 --points 4000 --device cuda --seed 0 2>&1 | tail -3
 [ "${DATASET_ONLY:-0}" = 1 ] && exit 0
 # each argument: WIDTH[:BATCH[:EPOCHS]] (batch default 256, epochs default EPOCHS); all train side by side
 for SPEC in "${@:-32 48}"; do
