@@ -3,8 +3,9 @@
     python kernels/bench_ppo_update.py [--num-envs 4096] [--device cuda] [--repeat 3] [KEY=VALUE ...]
 
 Prints JSON lines: the mean update time (device synchronised), then the top device kernels of one profiled update
-(``torch.profiler``; CPU ops on the CPU) with their share. Overrides select variants, e.g. ``ppo.tf32=false``,
-``ppo.model.use_map=false`` (no CNN), ``ppo.num_mini_batches=2``.
+(``torch.profiler``; CPU ops on the CPU) with their share. Overrides select variants, e.g. ``ppo.cuda_graph=false``
+(eager minibatch steps instead of the update's CUDA graph), ``ppo.tf32=false``, ``ppo.model.use_map=false`` (no CNN),
+``ppo.num_mini_batches=2``.
 """
 
 from __future__ import annotations
