@@ -22,10 +22,10 @@ if str(REPO) not in sys.path:
 
 
 def main(argv=None) -> None:
-    from quadwarp.benchmarks.env import Clock, resolve_bench_config
+    from quadwarp.benchmarks.env import resolve_bench_config
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.ppo import PPOTrainer
-    from quadwarp.profiling import top_kernels
+    from quadwarp.profiling import Clock, top_kernels
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--num-envs", type=int, default=None)

@@ -31,6 +31,21 @@ def device_synchronizer(device) -> Callable[[], None] | None:
     return sync
 
 
+class Clock:
+    """Seconds of a block, with the device synchronised at both ends (so queued GPU work is counted)."""
+
+    def __init__(self, device):
+        self._sync = device_synchronizer(device) or (lambda: None)
+
+    def __call__(self, fn: Callable[[], object], repeat: int) -> float:
+        self._sync()
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            fn()
+        self._sync()
+        return time.perf_counter() - t0
+
+
 class StageTimer:
     """Seconds and calls per stage name. ``seconds`` / ``calls``: {stage: total}, in first-seen order."""
 

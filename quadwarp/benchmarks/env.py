@@ -12,11 +12,11 @@ from __future__ import annotations
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Iterator
 
 import torch
 
-from ..profiling import device_synchronizer
+from ..profiling import Clock
 from .timing import device_name
 
 WALK = Path(__file__).resolve().parents[2] / "configs" / "locomotion" / "walk.yaml"
@@ -46,21 +46,6 @@ def resolve_bench_config(config: str | Path | None, overrides: list[str], num_en
 def default_steps(device: str) -> int:
     """Timed policy steps per stage: 10 on the CPU, 200 on GPUs."""
     return GPU_STEPS if str(device).startswith("cuda") else CPU_STEPS
-
-
-class Clock:
-    """Seconds of a block, with the device synchronised at both ends (so queued GPU work is counted)."""
-
-    def __init__(self, device):
-        self._sync = device_synchronizer(device) or (lambda: None)
-
-    def __call__(self, fn: Callable[[], object], repeat: int) -> float:
-        self._sync()
-        t0 = time.perf_counter()
-        for _ in range(repeat):
-            fn()
-        self._sync()
-        return time.perf_counter() - t0
 
 
 def run(config: str | Path | None = None, overrides: list[str] = (), num_envs: int | None = None,

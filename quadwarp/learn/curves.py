@@ -14,8 +14,6 @@ DEFAULT_COLUMNS = ("mean_return", "mean_episode_length", "env/episode/rew_track_
 def robust_limits(values: list[float], q: float = 0.05) -> tuple[float, float] | None:
     """y-limits: the ``q``..``1 - q`` quantiles of the finite values widened by twice their spread, or None when every value
     fits inside them anyway (a few outliers, e.g. an episode whose physics blew up, must not flatten the curve)."""
-    import numpy as np
-
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     if v.size < 20:

@@ -116,7 +116,7 @@ def play(run: str | Path, num_envs: int = 64, steps: int = 1000, device: str | N
     live = LiveView(env, **viewer) if viewer is not None else None
     td = env.reset()
     err_sum = torch.zeros((), device=env.device)
-    ends = terms = 0
+    ended = torch.zeros(2, device=env.device)  # episodes ended, falls: summed on the device, read once at the end
     tiles = env.tiles or {}
     kinds = list(dict.fromkeys(tiles.get("kinds", ["all"])))
     col_kind = torch.tensor([kinds.index(k) for k in tiles.get("kinds", ["all"])], device=env.device)
@@ -131,8 +131,7 @@ def play(run: str | Path, num_envs: int = 64, steps: int = 1000, device: str | N
             done = out.get(("next", "done")).reshape(-1)
             term = out.get(("next", "terminated")).reshape(-1)
             per_kind.index_add_(1, world_kind, torch.stack([err, done.float(), (term & done).float()]))
-            ends += int(done.sum())
-            terms += int((term & done).sum())
+            ended += torch.stack([done.sum(), (term & done).sum()])
             if recorder is not None:
                 recorder.step(out.get(("next", "reward")), term, out.get(("next", "truncated")).reshape(-1))
             if live is not None:
@@ -142,6 +141,7 @@ def play(run: str | Path, num_envs: int = 64, steps: int = 1000, device: str | N
     recorded = None
     if recorder is not None:
         recorded = str(recorder.save(record, meta={"checkpoint": str(ckpt), "kind": "play"}))
+    ends, terms = (int(v) for v in ended.tolist())
     return {"checkpoint": str(ckpt), "num_envs": cfg.env.num_envs, "steps": steps, "device": cfg.ppo.device,
             "mean_lin_vel_error_mps": float(err_sum / steps), "episodes_ended": ends,
             "fall_rate": terms / ends if ends else 0.0,

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import time
 from collections.abc import Callable
 
 import torch
@@ -171,14 +170,10 @@ class FastCompressor:
 
 def inference_ms(predict: Callable[[torch.Tensor], torch.Tensor], x: torch.Tensor, repeats: int = 10,
                  warmup: int = 3) -> float:
-    """Mean time [ms] of ``predict(x)`` (synchronised on CUDA)."""
-    sync = torch.cuda.synchronize if x.device.type == "cuda" else (lambda: None)
+    """Mean time [ms] of ``predict(x)`` after ``warmup`` calls (``profiling.Clock``: synchronised on CUDA)."""
+    from ..profiling import Clock
+
+    clock = Clock(x.device)
     with torch.no_grad():
-        for _ in range(warmup):
-            predict(x)
-        sync()
-        t = time.perf_counter()
-        for _ in range(repeats):
-            predict(x)
-        sync()
-    return (time.perf_counter() - t) / repeats * 1e3
+        clock(lambda: predict(x), warmup)
+        return clock(lambda: predict(x), repeats) / repeats * 1e3
