@@ -34,6 +34,7 @@ import csv
 import gc
 import json
 import math
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -141,7 +142,11 @@ def run_ours(cfg: TrainConfig, iterations: int, out: Path, toy: bool) -> list[di
     cfg.ppo.save_interval = iterations  # one checkpoint, at the end (outside the timed part)
     cfg.ppo.log_interval = max(1, iterations // 20)
     env = make_env(cfg, toy)
-    trainer = PPOTrainer(env, cfg.ppo, run_dir=out / "ours" / "run", save_config_obj=cfg)
+    run_dir = out / "ours" / "run"
+    # the comparison's own scratch run: a new comparison into the same --out starts it afresh (its metrics.csv
+    # would otherwise take the new rows after the old ones and the curve would mix two runs)
+    shutil.rmtree(run_dir, ignore_errors=True)
+    trainer = PPOTrainer(env, cfg.ppo, run_dir=run_dir, save_config_obj=cfg)
     trainer.learn()
     with (trainer.run_dir / "metrics.csv").open() as f:
         metrics = list(csv.DictReader(f))

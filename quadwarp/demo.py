@@ -51,7 +51,7 @@ class DemoConfig:
     """Policy steps (50 Hz) of the walking-policy part; 0 skips it (as does a missing checkpoint)."""
 
 
-SHIPPED_COMPRESSOR = Path(__file__).resolve().parents[1] / "checkpoints" / "compressor" / "compressor_w64.pt"
+SHIPPED_COMPRESSOR = Path(__file__).resolve().parents[1] / "checkpoints" / "compressor" / "compressor_w32.pt"
 SHIPPED_WALK = Path(__file__).resolve().parents[1] / "checkpoints" / "walk" / "policy.pt"
 WALK_TERRAIN = ("env.terrain.rows=3", "env.terrain.cols_per_kind=1", "env.curriculum.max_init_level=2")
 """The walking part's terrain: 3 difficulty rows of each training kind (a small height field for the CPU)."""

@@ -10,6 +10,7 @@ Stages do not nest: a stage opened inside another is part of the outer one (so s
 from __future__ import annotations
 
 import contextlib
+import sys
 import time
 from typing import Callable, Iterator
 
@@ -23,6 +24,11 @@ def device_synchronizer(device) -> Callable[[], None] | None:
         return None
     import torch
     import warp as wp
+
+    # a torch-only caller (the compressor's timing) has not started Warp's runtime yet; init is idempotent, and
+    # its banner goes to stderr so that commands printing JSON on stdout stay parseable
+    with contextlib.redirect_stdout(sys.stderr):
+        wp.init()
 
     def sync() -> None:
         torch.cuda.synchronize(name)

@@ -86,3 +86,7 @@ def test_compare_script_end_to_end(tmp_path):
     # the printed JSON is the summary (less the hyperparameters)
     printed = json.loads(res.stdout[res.stdout.index("{\n"):])
     assert printed["ours"] == summary["ours"]
+    # a second comparison into the same --out starts our scratch run afresh (its curve must not hold both runs)
+    res = subprocess.run(cmd + ["--learners", "ours"], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert json.loads((out / "summary.json").read_text())["ours"]["iterations"] == 6

@@ -13,7 +13,7 @@ from torch import nn
 from quadwarp.perception.compressor import TerrainCompressor, load_compressor
 from quadwarp.perception.inference import FastCompressor, fold_batchnorm, resolve_precision
 
-SHIPPED = Path(__file__).resolve().parents[1] / "checkpoints" / "compressor" / "compressor_w64.pt"
+SHIPPED = Path(__file__).resolve().parents[1] / "checkpoints" / "compressor" / "compressor_w32.pt"
 TORCH_DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
 
 
@@ -121,13 +121,16 @@ def test_checkpoint_without_stem_loads(tmp_path):
 @pytest.mark.skipif(not SHIPPED.is_file(), reason="shipped checkpoint not present")
 def test_shipped_checkpoint_loads_and_folds():
     net = load_compressor(SHIPPED)
-    assert net.config["width"] == 64 and net.stem is None
-    assert 1.9e6 < sum(p.numel() for p in net.parameters()) < 2.0e6
+    assert net.config["width"] == 32 and net.config["stem"] == "1x1" and net.stem is not None
+    assert 4.5e5 < sum(p.numel() for p in net.parameters()) < 5.0e5
     occ = grids(2)
     with torch.no_grad():
         want = net(occ)
     assert 0.3 < float(want.mean()) < 2.0  # heights above z_ref, ground about 1 m
-    torch.testing.assert_close(FastCompressor(net, "cpu", "fp32")(occ), want, rtol=0, atol=1e-4)
+    # the path the GPU timing uses: BatchNorm folded, channels_last, the 100 bins zero-padded to 104
+    for pad in (0, 8):
+        torch.testing.assert_close(FastCompressor(net, "cpu", "fp32", pad_channels=pad)(occ), want, rtol=0,
+                                   atol=1e-4)
 
 
 def test_bench_compressor_rows(capsys):

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 import torch
@@ -115,3 +116,18 @@ def test_host_reads_finds_value_copies_and_skips_allowed_functions():
                        allowed={"allowed_reader"})
     assert [c.split(":")[0] for c in calls] == ["__bool__", "__float__", "tolist", "tensor"], calls
     assert host_reads(lambda: (x * 2).sum()) == []
+
+
+def test_device_synchronizer_keeps_stdout_clean():
+    """A torch-only command that prints JSON (compressor eval on CUDA) starts Warp through the synchroniser: the
+    Warp banner must not land on stdout (in a fresh process, where Warp is not initialized yet)."""
+    import subprocess
+    import sys
+
+    code = "from quadwarp.profiling import device_synchronizer; sync = device_synchronizer('cuda:0')"
+    if torch.cuda.is_available():  # and the sync works before anything else started Warp
+        code += "; sync()"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout == ""

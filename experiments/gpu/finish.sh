@@ -25,11 +25,16 @@ if [ "${COMP:-1}" = 1 ] && [ -f ~/comp_ckpt ]; then
 fi
 [ "${COMP:-1}" = 1 ] && [ -d ~/compout ] && tar -C ~/compout -cf "$OUT/compressor.tar" .
 if [ "${COMPARE_STEPS:-0}" != 0 ]; then
+  # rsl_rl's logger imports GitPython (git, gitdb, smmap: pure Python), which the payload lacks; carry them as
+  # .gpu/extra (cp -r <home venv>/lib/python3*/site-packages/{git,gitdb,smmap} .gpu/extra) in this call
+  [ -d .gpu/extra ] && export PYTHONPATH=$PYTHONPATH:$PWD/.gpu/extra
+  rm -rf ~/compare
   timeout "${COMPARE_TIMEOUT:-300}" python experiments/compare_rsl_rl.py --config configs/locomotion/walk.yaml \
     --env-steps "$COMPARE_STEPS" --num-envs "${COMPARE_ENVS:-1024}" --device cuda:0 --out ~/compare \
     env.cuda_graph=$G ppo.cuda_graph=$PG 2>&1 | grep -v "^Module\|took .* ms" | tail -40
   cp ~/compare/ours/curve.csv "$OUT/compare_ours_curve.csv"; cp ~/compare/rsl_rl/curve.csv "$OUT/compare_rsl_rl_curve.csv"
   cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null
+  cp ~/compare/compare_rsl_rl.png "$OUT/" 2>/dev/null
 fi
 if [ "${PLAY:-1}" = 1 ]; then
   RUN=$(ls -td ~/runs/walk/*/ | head -1)

@@ -1,22 +1,26 @@
 #!/usr/bin/env bash
-# One training segment of the walking policy on the GPU machine (repo root, after staging): a new run under
-# ~/runs the first time, else --resume of the newest one; $1 = time budget [s] (default 500), further arguments are
-# config overrides (e.g. ppo.init_from=PATH for a new run). Copies the run's
-# metrics.csv, config.yaml, checkpoints/policy.pt and latest.pt to $OUT.
+# One training segment on the GPU machine (repo root, after staging) of SKILL (default walk: configs/locomotion/
+# $SKILL.yaml): a new run under ~/runs/$SKILL the first time (INIT=PATH: starting from that policy, ppo.init_from),
+# else --resume of the newest one; $1 = time budget [s] (default 500), further arguments are config overrides.
+# Brings the run's metrics.csv, config.yaml, checkpoints/policy.pt and latest.pt home as $OUT/$SKILL.tar (one
+# file a skill: $OUT holds 8). Specialists side by side:
+#   for S in crawl climb leap; do SKILL=$S INIT=$PWD/checkpoints/walk/policy.pt bash experiments/gpu/train_segment.sh 400 & done; wait
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
+SKILL=${SKILL:-walk}
 G=$([ -f ~/graph_ok ] && echo true || echo false)
 PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
-# RUN_FROM: a run folder carried from home (config.yaml, metrics.csv, checkpoints/latest.pt from an earlier $OUT) to
+# RUN_FROM: a run folder carried from home (config.yaml, metrics.csv, checkpoints/latest.pt from an earlier tar) to
 # continue on a fresh machine
-if [ -n "${RUN_FROM:-}" ] && [ ! -d ~/runs/walk/"$(basename "$RUN_FROM")" ]; then
-  mkdir -p ~/runs/walk && cp -r "$RUN_FROM" ~/runs/walk/ && touch ~/runs/walk/"$(basename "$RUN_FROM")"
+if [ -n "${RUN_FROM:-}" ] && [ ! -d ~/runs/$SKILL/"$(basename "$RUN_FROM")" ]; then
+  mkdir -p ~/runs/$SKILL && cp -r "$RUN_FROM" ~/runs/$SKILL/ && touch ~/runs/$SKILL/"$(basename "$RUN_FROM")"
 fi
-RUN=$(ls -td ~/runs/walk/*/ 2>/dev/null | head -1)
-if [ -n "$RUN" ]; then RES="--resume $RUN"; else RES=""; fi
-python -m quadwarp train configs/locomotion/walk.yaml --num-envs 4096 --device cuda:0 --time-budget "${1:-500}" \
-  $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tail -40
-RUN=$(ls -td ~/runs/walk/*/ | head -1)
+RUN=$(ls -td ~/runs/$SKILL/*/ 2>/dev/null | head -1)
+if [ -n "$RUN" ]; then RES="--resume $RUN"; else RES="${INIT:+ppo.init_from=$INIT}"; fi
+python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-4096}" --device cuda:0 \
+  --time-budget "${1:-500}" $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG \
+  "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tail -40 | sed "s/^/[$SKILL] /"
+RUN=$(ls -td ~/runs/$SKILL/*/ | head -1)
 # latest.pt (networks, optimizer, RNG; ~7 MB) comes home too: a machine taken back loses nothing but the segment
-cp "$RUN/metrics.csv" "$RUN/config.yaml" "$RUN/checkpoints/policy.pt" "$RUN/checkpoints/latest.pt" "$OUT/" \
-  && echo "run: $RUN"
+mkdir -p ~/seg/$SKILL && cp "$RUN/metrics.csv" "$RUN/config.yaml" "$RUN/checkpoints/policy.pt" \
+  "$RUN/checkpoints/latest.pt" ~/seg/$SKILL/ && tar -C ~/seg -cf "$OUT/$SKILL.tar" $SKILL && echo "[$SKILL] run: $RUN"

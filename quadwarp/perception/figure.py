@@ -13,8 +13,10 @@ SCENES = (("crawl", "boxes_crawl"), ("climb", "boxes_climb"), ("gap", "gap"))
 
 def figure_samples(seed: int = 0, robots: int = 64, device: str = "cpu", frames: int = 20
                    ) -> dict[str, dict[str, np.ndarray]]:
-    """One pair per scene: the sample of its terrain whose ground truth has the most structure in view (cells
-    off the local ground level, overhangs counting double), up to half the map."""
+    """One pair per scene: among the samples of its terrain whose sensor saw at least the median share of cells,
+    the one whose ground truth has the most structure in view (cells off the local ground level, overhangs
+    counting double), up to half the map. (Without the first condition the pick can be a robot whose scan saw
+    nothing of the crop, which shows only that nothing can be inferred from nothing.)"""
     from .dataset import KINDS, DatasetConfig, generate_terrain_samples
 
     cfg = replace(DatasetConfig(), robots_per_terrain=robots, device=device, seed=seed, frames=frames)
@@ -27,7 +29,9 @@ def figure_samples(seed: int = 0, robots: int = 64, device: str = "cpu", frames:
         ground = np.median(m[:, 0], axis=(1, 2))[:, None, None]
         off = (np.abs(m[:, 0] - ground) > 0.1).mean(axis=(1, 2))
         over = (m[:, 1] - m[:, 0] > 0.05).mean(axis=(1, 2))
-        k = int(np.argmax(np.minimum(off + 2 * over, 0.5) + 1e-3 * off))
+        seen = s["visible"].mean(axis=(1, 2))
+        score = np.where(seen >= np.median(seen), np.minimum(off + 2 * over, 0.5) + 1e-3 * off, -np.inf)
+        k = int(np.argmax(score))
         out[name] = {key: v[k] for key, v in s.items()}
     return out
 
