@@ -247,3 +247,28 @@ def test_curriculum_rows_and_rng_survive_a_checkpoint(tmp_path):
     state["terrain_level"] = torch.zeros(3, dtype=torch.long)
     with pytest.raises(ValueError, match="3 worlds saved, this env has 4"):
         b.load_state_dict(state)
+
+
+@pytest.mark.slow
+def test_spawns_keep_off_pits():
+    """On a gap tile the spawn jitter shrinks so every robot starts on the platform (on the flat tile beside it, the
+    configured 1 m): the robot's reach around its spawn stays inside the tile's ``spawn_clear_m``."""
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.train import resolve
+    from quadwarp.terrain.curriculum import ROBOT_RADIUS_M
+
+    cfg = resolve(WALK, ["env.num_envs=16", "env.terrain.rows=2", "env.terrain.cols_per_kind=1",
+                         "env.terrain.kinds=[gap,flat]", "env.curriculum.spawn_jitter_m=1.0"], device="cpu").env
+    env = LocomotionEnv(cfg)
+    metas = env.scene.meta["tiles"]["tile_meta"]
+    offsets = {"gap": [], "flat": []}
+    for _ in range(4):
+        env.reset()
+        off = (env.spawn_xy - env._tile_origins[env.terrain_level, env.terrain_col][:, :2]).abs().amax(dim=1)
+        for w in range(env.num_envs):
+            m = metas[int(env.terrain_level[w]) * 2 + int(env.terrain_col[w])]
+            offsets[m["kind"]].append((float(off[w]), m.get("spawn_clear_m")))
+    assert offsets["gap"] and offsets["flat"]
+    for o, clear in offsets["gap"]:
+        assert o * math.sqrt(2) + ROBOT_RADIUS_M <= clear + 1e-5
+    assert max(o for o, _ in offsets["flat"]) > 0.5  # the flat tile keeps the full jitter

@@ -416,3 +416,52 @@ def test_curriculum_difficulty_increases_along_rows():
     assert steps == pytest.approx([0.05, 0.14, 0.23], abs=1e-4)
     assert gaps[0] < gaps[1] < gaps[2] and gaps[2] == pytest.approx(0.6, abs=0.011)
     assert clearances == pytest.approx([0.40, 0.29, 0.18], abs=1e-4)
+
+
+# spawn clearance ------------------------------------------------------------------------------------
+
+CLEAR_KINDS = ("gap", "enclosure", "boxes_climb", "boxes_crawl")
+
+
+@pytest.mark.parametrize("kind", CLEAR_KINDS)
+@pytest.mark.parametrize("d", DIFFICULTIES)
+@pytest.mark.parametrize("seed", (3, 11))
+def test_spawn_clear_disk_is_free(kind, d, seed):
+    """``spawn_clear_m`` is measured from the scene: within that radius of the start the ground is as flat as at the
+    start (no pit, no wall) and no box footprint reaches in (no block to start in, no slab to start under)."""
+    s = scene(kind, d, seed)
+    clear = s.meta["spawn_clear_m"]
+    assert clear > 0.4, (kind, clear)  # room for a robot at all
+    rho, phi = np.meshgrid(np.linspace(0.0, clear, 40), np.linspace(0.0, 2 * np.pi, 72, endpoint=False))
+    x0, y0, z0 = s.spawns[0]
+    h = s.heightfield.height_at(x0 + (rho * np.cos(phi)).ravel(), y0 + (rho * np.sin(phi)).ravel())
+    np.testing.assert_allclose(h, z0, atol=1e-6)
+    if len(s.boxes):
+        lo, hi = s.boxes.aabb()
+        assert rect_distance(lo, hi, np.array([x0, y0])).min() >= clear - 1e-6
+    if kind in ("gap", "enclosure"):  # the height-field radius is tight: two cells further the pit or wall begins
+        rho_out = clear + 2.0 * R
+        h_out = s.heightfield.height_at(x0 + rho_out * np.cos(phi[:, 0]), y0 + rho_out * np.sin(phi[:, 0]))
+        assert np.abs(h_out - z0).max() > 1e-3
+
+
+def test_spawn_jitter_keeps_robots_inside_the_clear_disk():
+    from quadwarp.terrain.curriculum import ROBOT_RADIUS_M, spawn_jitter
+
+    metas = [{"kind": "rough"}, {"spawn_clear_m": 0.5}, {"spawn_clear_m": 1.2}, {"spawn_clear_m": 0.2}]
+    j = spawn_jitter(metas, 1.0)
+    assert j.shape == (4,) and j.dtype == np.float32
+    assert j[0] == 1.0  # no obstacle near the start: the configured jitter
+    assert j[1] == pytest.approx((0.5 - ROBOT_RADIUS_M) / math.sqrt(2))
+    assert j[2] == pytest.approx((1.2 - ROBOT_RADIUS_M) / math.sqrt(2))
+    assert j[3] == 0.0  # too little room: the centre exactly
+    assert spawn_jitter(metas, 0.1)[2] == pytest.approx(0.1)  # never more than configured
+    # the corner of the jitter square plus the robot's reach stays inside the disk
+    for m, jj in zip(metas[1:], j[1:]):
+        assert jj * math.sqrt(2) + ROBOT_RADIUS_M <= max(m["spawn_clear_m"], ROBOT_RADIUS_M) + 1e-6
+
+
+def test_curriculum_tiles_carry_spawn_clearance():
+    s = curriculum_layout(["gap", "rough"], rows=2, cols_per_kind=1, tile_size_m=8.0)
+    metas = s.meta["tiles"]["tile_meta"]
+    assert [("spawn_clear_m" in m) for m in metas] == [True, False, True, False]

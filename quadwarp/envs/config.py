@@ -157,7 +157,8 @@ class CurriculumConfig:
     max_init_level: int = 4
     """Worlds start on rows 0 .. this."""
     spawn_jitter_m: float = 1.0
-    """Uniform xy offset of the spawn point around the tile centre [m]."""
+    """Uniform xy offset of the spawn point around the tile centre [m]; on tiles with obstacles near the start (gap,
+    enclosure, boxes) at most what keeps the robot off them (``quadwarp.terrain.curriculum.spawn_jitter``)."""
 
 
 @dataclass

@@ -29,6 +29,7 @@ from ..kernels.layers import MapSpec, MultiLayerMap
 from ..kernels.scene_buffers import DeviceScene
 from ..profiling import StageTimer
 from ..sim.world import LocomotionSim
+from ..terrain.curriculum import spawn_jitter
 from ..terrain.scene import Scene
 from . import observations as obs
 from .config import LocomotionEnvConfig
@@ -188,11 +189,15 @@ class LocomotionEnv(EnvBase):
             hi_row = min(cfg.curriculum.max_init_level, tiles["rows"] - 1) + 1
             self.terrain_level = torch.randint(0, hi_row, (n,), device=dev, generator=self.rng)
             self._tile_origins = torch.as_tensor(scene.spawns, **f32).view(tiles["rows"], tiles["cols"], 3)
+            # per tile: the jitter that keeps a robot's spawn off the tile's pits, boxes and walls
+            self._tile_jitter = torch.as_tensor(spawn_jitter(tiles["tile_meta"], cfg.curriculum.spawn_jitter_m),
+                                                **f32).view(tiles["rows"], tiles["cols"])
         else:
             self.terrain_col = torch.zeros(n, dtype=torch.long, device=dev)
             self.terrain_level = torch.zeros(n, dtype=torch.long, device=dev)
             pts = scene.spawns if len(scene.spawns) else np.array([[*_centre(hf), 0.0]], np.float32)
             self._tile_origins = torch.as_tensor(pts, **f32).view(1, -1, 3)
+            self._tile_jitter = torch.full(self._tile_origins.shape[:2], cfg.curriculum.spawn_jitter_m, **f32)
             self.terrain_col = torch.arange(n, device=dev) % self._tile_origins.shape[1]
 
         # preallocated step buffers (static storage, as the CUDA graphs need) and outputs
@@ -434,8 +439,8 @@ class LocomotionEnv(EnvBase):
         self._episode_sums_t.masked_fill_(mask[None], 0.0)
 
         origin = self._tile_origins[self.terrain_level, self.terrain_col]
-        jit = self.cfg.curriculum.spawn_jitter_m
-        xy = origin[:, :2] + self._uniform(n, (-jit, jit), 2)
+        jit = self._tile_jitter[self.terrain_level, self.terrain_col]
+        xy = origin[:, :2] + self._uniform(n, (-1.0, 1.0), 2) * jit[:, None]
         if self.spawn_poses is not None:
             xy = self.spawn_poses[:, :2].clone()
         # highest ground under the robot's footprint, so no leg starts inside a stair riser

@@ -7,6 +7,9 @@ starts at (0, 0) and adds a flat border around the grid.
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 
 from .registry import TILE_KINDS, generate
@@ -59,6 +62,25 @@ def curriculum_layout(kinds: list[str], rows: int, cols_per_kind: int = 1, tile_
             "tiles": {"rows": rows, "cols": cols, "kinds": col_kinds, "tile_size_m": size, "difficulty": difficulty,
                       "border_m": border, "origin_m": [border, border], "seeds": seeds, "tile_meta": metas}}
     return Scene(HeightField((0.0, 0.0), r, heights), Boxes.concat(parts), spawns=np.array(spawns), meta=meta)
+
+
+ROBOT_RADIUS_M = 0.35
+"""Horizontal reach of a standing Go2 from its base (feet, head) [m], for keeping spawns off obstacles."""
+
+
+def spawn_jitter(tile_meta: list[dict[str, Any]], jitter_m: float, robot_radius_m: float = ROBOT_RADIUS_M
+                 ) -> np.ndarray:
+    """Per tile, the spawn jitter [m] (a robot starts uniformly in [-j, j]^2 around the tile centre): ``jitter_m``,
+    but no more than keeps a robot of ``robot_radius_m`` inside the tile's obstacle-free disk around the start
+    (``spawn_clear_m`` in the tile's meta: the gap's platform, the keep-out of the boxes, the innermost wall), so
+    that no robot starts over a pit, inside a box or under a slab. Tiles without ``spawn_clear_m`` (flat, rough,
+    slopes, stairs) keep ``jitter_m``. Shape: (len(tile_meta),)."""
+    out = np.full(len(tile_meta), float(jitter_m), np.float32)
+    for i, m in enumerate(tile_meta):
+        clear = m.get("spawn_clear_m")
+        if clear is not None:
+            out[i] = min(out[i], max(0.0, (float(clear) - robot_radius_m) / math.sqrt(2.0)))
+    return out
 
 
 def tile_index(scene: Scene, x, y) -> tuple:

@@ -22,6 +22,9 @@ from .scene import Boxes, HeightField, ObstacleType, Scene, quat_to_matrix
 
 PIT_DEPTH_M = 1.0
 """Depth of gaps (pits) below the surrounding ground [m]."""
+CLIMB_KEEP_OUT_M = 0.6
+CRAWL_KEEP_OUT_M = 0.5
+"""Box footprints of the climb / crawl tiles keep this far from the start [m] (their meta's ``spawn_clear_m``)."""
 
 
 def check_difficulty(difficulty: Any) -> float:
@@ -107,7 +110,8 @@ def _grid(size_m: tuple[float, float], resolution: float) -> _Grid:
 
 def _tile(kind: str, d: float, seed: int, g: _Grid, heights: np.ndarray, boxes: Boxes | None = None,
           **params: Any) -> Scene:
-    """The tile scene: height field centred on the origin, spawn at the centre, meta with ``params``."""
+    """The tile scene: height field centred on the origin, spawn at the centre, meta with ``params`` (tiles with
+    obstacles near the start give ``spawn_clear_m``: the radius around it [m] free of them)."""
     r = g.resolution
     hf = HeightField((-g.half[0] * r, -g.half[1] * r), r, heights)
     z = float(hf.height_at(0.0, 0.0))
@@ -201,7 +205,7 @@ def gap(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), 
     heights = np.where((g.ring > p) & (g.ring <= p + k), -PIT_DEPTH_M, 0.0)
     r = g.resolution
     return _tile("gap", d, seed, g, heights, gap_width_m=k * r, pit_depth_m=PIT_DEPTH_M,
-                 gap_start_m=(p + 0.5) * r, platform_size_m=2 * p * r)
+                 gap_start_m=(p + 0.5) * r, platform_size_m=2 * p * r, spawn_clear_m=p * r)
 
 
 def _closed_curve(rng: np.random.Generator) -> tuple[str, np.ndarray]:
@@ -265,7 +269,11 @@ def enclosure(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 
         done.append((shape, width, h, scale, r_max))
         inner = r_max + 0.5 * width + rng.uniform(0.4, 1.0)
     shapes, widths, hs, r_in, r_out = zip(*done)
+    walls = heights.reshape(g.di.shape) != 0.0
+    # a point this close to the start has its 4 height-field corners (within 1.42 cells) off every wall
+    clear = float(np.hypot(g.di, g.dj)[walls].min() - 1.5) * r if walls.any() else limit
     return _tile("enclosure", d, seed, g, heights.reshape(g.di.shape), wall_height_m=max(hs), num_curves=len(done),
+                 spawn_clear_m=clear,
                  curve_shapes=list(shapes), curve_heights_m=hs, curve_widths_m=widths, curve_min_radius_m=r_in,
                  curve_max_radius_m=r_out)
 
@@ -312,9 +320,10 @@ def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
         return Boxes.make([*xy, cz], [*half, hz], kind=kind, quat=q)
 
     rng = np.random.default_rng(seed)
-    boxes = _scatter(rng, int(rng.integers(8, 15)), min(g.half) * g.resolution - 0.2, propose, 0.6, 0.3)
+    boxes = _scatter(rng, int(rng.integers(8, 15)), min(g.half) * g.resolution - 0.2, propose, CLIMB_KEEP_OUT_M, 0.3)
     tops = boxes.aabb()[1][:, 2]
     return _tile("boxes_climb", d, seed, g, np.zeros(g.di.shape), boxes, block_height_m=h_max,
+                 spawn_clear_m=CLIMB_KEEP_OUT_M,
                  block_heights_m=tops, num_boxes=len(boxes), max_tilt_rad=max_tilt_rad)
 
 
@@ -340,11 +349,11 @@ def boxes_crawl(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
         return Boxes.concat([slab, legs])
 
     rng = np.random.default_rng(seed)
-    boxes = _scatter(rng, int(rng.integers(7, 13)), min(g.half) * g.resolution - 0.2, propose, 0.5, 0.2)
+    boxes = _scatter(rng, int(rng.integers(7, 13)), min(g.half) * g.resolution - 0.2, propose, CRAWL_KEEP_OUT_M, 0.2)
     slabs = boxes.kind == ObstacleType.OVERHANG
     lows = (boxes.aabb()[0][:, 2])[slabs]
     return _tile("boxes_crawl", d, seed, g, np.zeros(g.di.shape), boxes, clearance_m=clearance,
-                 clearances_m=lows, num_boxes=int(slabs.sum()), supports=supports)
+                 clearances_m=lows, num_boxes=int(slabs.sum()), supports=supports, spawn_clear_m=CRAWL_KEEP_OUT_M)
 
 
 # navigation terrain --------------------------------------------------------------------------------
