@@ -6,9 +6,9 @@
 Both learners get the same env (a fresh instance each, same seed), the same total env-steps (the same number
 of iterations of num_envs x num_steps_per_env) and the same hyperparameters, taken from the config's ``ppo``
 section: rollout length, epochs, minibatches, KL-adaptive lr (1e-5..1e-2), clip, gamma, lambda, value / entropy
-coefficients, grad-norm clip, clipped value loss, advantage normalization over the rollout, ELU MLPs of
-``actor_hidden_dims`` / ``critic_hidden_dims`` ([512, 256, 128]), state-independent log-std Gaussian with
-``init_noise_std``, running observation normalization.
+coefficients, grad-norm clip (actor and critic each, as rsl_rl 5.x), clipped value loss, advantage normalization
+over the rollout, ELU MLPs of ``actor_hidden_dims`` / ``critic_hidden_dims`` ([512, 256, 128]), state-independent
+log-std Gaussian with ``init_noise_std``, running observation normalization.
 
 Fairness choices:
 
@@ -16,6 +16,8 @@ Fairness choices:
   the actor and "critic" (48) to the critic on both sides and sets ``ppo.model.use_map=false`` on ours (our CNN
   map encoder has no rsl_rl twin with the same layers). Pass ``ppo.model.use_map=true`` to see ours with the map
   anyway; the summary then records that the inputs differ.
+* Gradient clipping: rsl_rl 5.x clips the actor's and the critic's gradients apart, so ours runs with
+  ``ppo.clip_grad_per_network=true`` here (its default is one norm over all parameters, as rsl_rl 1.x).
 * Curves are computed identically for both: per iteration, the mean return / length of the episodes that end
   in it and the mean per-step reward (our trainer's bookkeeping; the adapter repeats it for rsl_rl).
 * Timing: per iteration, rollout + update (ours: ``collection_s + learn_s``, rsl_rl: ``collect_time +
@@ -108,6 +110,8 @@ def mismatches(p: PPOConfig) -> list[str]:
         out.append(f"rsl_rl's adaptive lr is bounded by [1e-5, 1e-2], ours by [{p.min_lr}, {p.max_lr}]")
     if not p.normalize_advantage:
         out.append("rsl_rl always normalizes advantages over the rollout, ours is set not to")
+    if not p.clip_grad_per_network:
+        out.append("rsl_rl 5.x clips the actor's and the critic's gradients apart, ours over all parameters at once")
     return out
 
 
@@ -304,7 +308,7 @@ def main(argv: list[str] | None = None) -> dict:
             ap.error(f"unknown learner {s!r}: choose from {LEARNERS}")
     out = Path(args.out) if args.out else REPO / "runs" / "compare_rsl_rl" / time.strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
-    overrides = ["ppo.model.use_map=false", "ppo.tensorboard=false", *args.overrides]
+    overrides = ["ppo.model.use_map=false", "ppo.clip_grad_per_network=true", "ppo.tensorboard=false", *args.overrides]
 
     def fresh_cfg() -> TrainConfig:
         return resolve(args.config, overrides, args.num_envs, args.device)

@@ -14,7 +14,7 @@ from torchrl.envs.utils import check_env_specs
 from quadwarp.config import ConfigError, config_help, field_docs, load_config, save_config, to_dict
 from quadwarp.learn.models import ActorCritic, MapEncoder, ModelConfig
 from quadwarp.learn.normalizer import RunningNormalizer
-from quadwarp.learn.ppo import PPOConfig, PPOTrainer, adapt_learning_rate, load_policy
+from quadwarp.learn.ppo import PPOConfig, PPOTrainer, adapt_learning_rate, grad_clip_groups, load_policy
 from quadwarp.learn.toy_env import ToyLocomotionEnv
 
 SMALL_MODEL = dict(actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], map_channels=[8, 16], map_features=16)
@@ -390,3 +390,27 @@ def test_curve_limits_clip_rare_outliers_only():
     spiky = smooth[:50] + [-5e9] + smooth[51:]
     lo, hi = robust_limits(spiky)
     assert -5e9 < lo < 0.0 and 99.0 < hi < 300.0
+
+
+@pytest.mark.parametrize("per_network", [True, False])
+def test_gradient_clipping_per_network(per_network):
+    """As rsl_rl 5.x: a huge value-loss gradient is clipped on the critic alone and leaves the policy's step as it
+    is; with one global norm (rsl_rl 1.x) it shrinks the policy's gradient too."""
+    torch.manual_seed(0)
+    ac = ActorCritic.from_env(ToyLocomotionEnv(4), ModelConfig(**SMALL_MODEL))
+    groups = grad_clip_groups(ac, per_network)
+    assert sum(map(len, groups)) == len(list(ac.parameters())) and len(groups) == (2 if per_network else 1)
+    for p in ac.policy_net.parameters():
+        p.grad = torch.full_like(p, 1e-4)  # a small policy gradient, norm well under 1
+    for p in ac.value_net.parameters():
+        p.grad = torch.full_like(p, 10.0)  # a value gradient far over 1
+    actor_before = torch.cat([p.grad.flatten() for p in ac.policy_net.parameters()]).clone()
+    for g in groups:
+        torch.nn.utils.clip_grad_norm_(g, 1.0)
+    actor_after = torch.cat([p.grad.flatten() for p in ac.policy_net.parameters()])
+    critic_norm = torch.cat([p.grad.flatten() for p in ac.value_net.parameters()]).norm()
+    if per_network:
+        torch.testing.assert_close(actor_after, actor_before)
+        assert critic_norm == pytest.approx(1.0, rel=1e-4)
+    else:
+        assert actor_after.norm() < 1e-3 * actor_before.norm()

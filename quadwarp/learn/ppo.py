@@ -78,7 +78,11 @@ class PPOConfig:
     use_clipped_value_loss: bool = True
     """Clip the value prediction around the rollout's value, by clip_param."""
     max_grad_norm: float = 1.0
-    """Gradients are clipped to this global norm."""
+    """Gradients are clipped to this norm."""
+    clip_grad_per_network: bool = False
+    """Clip the actor's and the critic's gradients each to ``max_grad_norm`` (as rsl_rl 5.x does); false: one norm
+    over all parameters (rsl_rl 1.x / legged_gym; every shipped policy), where a large value-loss gradient also
+    shrinks the policy's step. On the toy env (3 seeds, experiments/README.md) per network learned ~3 % less."""
     normalize_advantage: bool = True
     """Normalize advantages to zero mean, unit std over each rank's rollout."""
     auto_reset_env: bool = False
@@ -127,6 +131,19 @@ def adapt_learning_rate(lr: float, kl: float, cfg: PPOConfig) -> float:
     """:func:`adapt_learning_rate_` on Python floats."""
     return float(adapt_learning_rate_(torch.tensor(lr, dtype=torch.float64), torch.tensor(kl, dtype=torch.float64),
                                       cfg))
+
+
+def grad_clip_groups(model: ActorCritic, per_network: bool) -> list[list[torch.nn.Parameter]]:
+    """The parameter lists whose gradients are clipped to one norm each: [actor's, critic's] or [all]."""
+    def trainable(module: torch.nn.Module) -> list[torch.nn.Parameter]:
+        return [p for p in module.parameters() if p.requires_grad]
+
+    if not per_network:
+        return [trainable(model)]
+    groups = [trainable(model.policy_net), trainable(model.value_net)]
+    if sum(map(len, groups)) != len(trainable(model)):
+        raise ValueError("ppo.clip_grad_per_network: the model has parameters outside its policy and value nets")
+    return groups
 
 
 def gaussian_entropy(log_std: torch.Tensor) -> torch.Tensor:
@@ -309,6 +326,7 @@ class PPOTrainer:
         cfg = self.cfg
         mb_size = flat.shape[0] // cfg.num_mini_batches
         params = [p for p in self.model.parameters() if p.requires_grad]
+        groups = grad_clip_groups(self.model, cfg.clip_grad_per_network)
         sums = torch.zeros(len(self.STAT_KEYS), device=self.device)
         for perm in perms:
             for i in range(cfg.num_mini_batches):
@@ -327,7 +345,8 @@ class PPOTrainer:
                 loss.backward()
                 if self.world_size > 1:
                     all_reduce_grads(params, self.world_size)
-                torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
+                for group in groups:
+                    torch.nn.utils.clip_grad_norm_(group, cfg.max_grad_norm)
                 self.optimizer.step()
                 stats = {"loss_entropy": loss_entropy, "entropy": entropy, "kl": kl}
                 sums += torch.stack([(stats[k] if k in stats else out[k]).detach().mean().float()
