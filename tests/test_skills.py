@@ -103,6 +103,11 @@ def test_scripted_commands_and_success_rules():
     assert s.success.tolist() == [True, False, False] and s.failed.tolist() == [False, True, False]
     assert s.reason[1] == "terminated" and s.time_s[0] == pytest.approx(0.02)
     assert s.command(pos[:, 0]).tolist() == [0.0, 0.0, 1.0]  # finished worlds stand
+    # furthest x while live: world 0 stopped at its crossing, world 1 where it fell; neither counts later moves
+    pos2 = pos.clone()
+    pos2[:, 0] += 0.5  # world 2 walks on, still short of the gap
+    s.update(pos2, torch.zeros(3, dtype=torch.bool), torch.zeros(3, dtype=torch.bool))
+    assert s.max_x.tolist() == pytest.approx([float(pos[0, 0]), float(pos[1, 0]), float(pos2[2, 0])])
     # a later termination does not undo a success; world 2 times out
     for _ in range(300):
         s.update(pos, torch.ones(3, dtype=torch.bool), torch.zeros(3, dtype=torch.bool))
@@ -222,6 +227,8 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     rows = result["skills"]["leap"]["results"]
     assert [r["param"] for r in rows] == [0.2, 0.45] and all(r["trials"] == 1 for r in rows)
     assert all(0.0 <= r["success_rate"] <= 1.0 for r in rows)
+    # 0.3 s from 1.5 m before the gap: no trial reaches it, and the reach says so
+    assert all(-S.SPAWN_GAP_M - 0.1 < r["mean_reach_m"] < 0.0 for r in rows)
     assert {p.name for p in out.iterdir()} == {"skills.json", "skills.md", "skills.png"}
     assert "| 0.45 |" in (out / "skills.md").read_text()
     assert (out / "skills.png").read_bytes()[:4] == b"\x89PNG"

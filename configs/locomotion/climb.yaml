@@ -59,7 +59,8 @@ env:
 
   terminations:
     episode_length_s: 20.0
-    contact_groups: [trunk, thigh]
+    contact_groups: [trunk]  # thighs meet a block's edge on the way up: penalized (collision), not terminating,
+                             # as legged_gym does (terminate on the base, penalize thighs and calves)
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12

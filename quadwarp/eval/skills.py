@@ -11,12 +11,15 @@ apart that the 1 m wide map never sees a neighbour's obstacle), and every trial 
 
 Success: the base gets ``CROSS_MARGIN_M`` beyond the obstacle's far side (climb-back: and then walks back at least
 ``BACK_DISTANCE_M`` over the backward phase) without a terminating contact or fall, staying in its lane, within the
-time limit. Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes"]``.
+time limit. Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes"]``. Beside the
+success rate, ``mean_reach_m`` says how far the trials got: the furthest base x minus the obstacle's near side,
+averaged (negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -179,6 +182,8 @@ class ScriptedCommands:
         self.stop_steps = torch.zeros(n, dtype=torch.long, device=device)
         self.back_steps = torch.zeros(n, dtype=torch.long, device=device)
         self.cross_x = torch.zeros(n, **f32)
+        self.max_x = torch.full((n,), -math.inf, **f32)
+        """Furthest base x of each world while live [m] (how far a failed trial got)."""
         self.time_s = torch.full((n,), float("nan"), **f32)
         self.step = 0
 
@@ -201,6 +206,7 @@ class ScriptedCommands:
         self.step += 1
         live = ~self.done
         x, y = pos[:, 0], pos[:, 1]
+        self.max_x = torch.where(live & torch.isfinite(x), torch.maximum(self.max_x, x), self.max_x)
         newly = live & ~self.crossed & (x > self.far + CROSS_MARGIN_M)
         self.cross_x = torch.where(newly, x, self.cross_x)
         self.crossed |= newly
@@ -290,6 +296,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     results: dict[str, Any] = {}
     success = script.success.cpu().numpy()
     t_succ = script.time_s.cpu().numpy()
+    max_x = script.max_x.cpu().numpy()
     for k, lane in enumerate(lanes):
         w = world_lane == k
         reasons: dict[str, int] = {}
@@ -300,6 +307,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
         entry["results"].append({"param": lane.param, "success_rate": float(success[w].mean()),
                                  "successes": int(success[w].sum()), "trials": int(w.sum()),
                                  "mean_time_s": round(float(ts.mean()), 3) if len(ts) else None,
+                                 "mean_reach_m": round(float(np.mean(max_x[w] - lane.near_x)), 3),
                                  "failures": reasons})
     return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
@@ -327,13 +335,15 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     if not result.get("boxes_in_physics", False) and "crawl" in result["skills"]:
         lines += ["Note: the simulator does not collide with boxes, so the crawl slab is seen in the map only.", ""]
     for skill, entry in result["skills"].items():
-        lines += [f"## {skill}", "", f"| {entry['param_name']} | success | rate | mean time [s] | failures |",
-                  "| --- | --- | --- | --- | --- |"]
+        lines += [f"## {skill}", "",
+                  f"| {entry['param_name']} | success | rate | mean time [s] | reach [m] | failures |",
+                  "| --- | --- | --- | --- | --- | --- |"]
         for r in entry["results"]:
             fails = ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())) or "-"
             t = "-" if r["mean_time_s"] is None else f"{r['mean_time_s']:.2f}"
+            reach = r.get("mean_reach_m")
             lines.append(f"| {r['param']:.2f} | {r['successes']}/{r['trials']} | {r['success_rate']:.2f} | {t} | "
-                         f"{fails} |")
+                         f"{'-' if reach is None else f'{reach:+.2f}'} | {fails} |")
         lines.append("")
     paths["md"].write_text("\n".join(lines))
 
