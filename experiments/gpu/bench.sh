@@ -2,8 +2,9 @@
 # GPU check + benchmark of the locomotion env at 4096 robots (run on the GPU machine after staging, from the repo
 # root): the CUDA-graph env step and PPO update against their eager versions (tests/test_env_graphs.py,
 # tests/test_ppo_graph.py; each graph stays on for the later scripts only if its test passes), then
-# `quadwarp bench env`. BENCH_EAGER=1 adds the eager env step and update as a baseline, PPO=1 the PPO update
-# breakdown (kernels/bench_ppo_update.py), PROFILE=1 the stage profile. Results go to $OUT.
+# `quadwarp bench env` (BENCH=0: the checks alone). BENCH_EAGER=1 adds the eager env step and update as a
+# baseline, PPO=1 the PPO update breakdown (kernels/bench_ppo_update.py), PROFILE=1 the stage profile. Results go
+# to $OUT.
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 # graph checks: each path stays on for the later scripts only if its test passes (~/graph_ok, ~/ppo_graph_ok)
@@ -15,6 +16,7 @@ done
 G=$([ -f ~/graph_ok ] && echo true || echo false)
 PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
 echo "env.cuda_graph=$G ppo.cuda_graph=$PG"
+[ "${BENCH:-1}" = 1 ] || exit 0  # BENCH=0: the graph checks alone
 # timings want the GPU to themselves: wait for a background dataset job (compressor_train.sh) to finish
 timeout 240 bash -c 'while pgrep -f "quadwarp compressor dataset" > /dev/null; do sleep 3; done'
 python -m quadwarp bench env --device cuda --num-envs 4096 env.cuda_graph=$G ppo.cuda_graph=$PG 2>&1 | grep '^{' \

@@ -2,7 +2,8 @@
 # Last call of a GPU session (repo root, after staging), into $OUT, most needed first: evaluate the compressors a
 # background job of an earlier call trained (compressor_train.sh), run the rsl_rl comparison (COMPARE_STEPS
 # env-steps per learner at COMPARE_ENVS robots), play the newest walking run (PLAY=0: skip), and bring the Warp
-# kernel cache home (CACHE=0: skip). COMP=0 skips the compressors.
+# kernel cache home (CACHE=0: skip). COMP=0 skips the compressors. COMPARE_ARGS: more overrides for the comparison
+# (e.g. "ppo.seed=1 env.seed=1").
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 G=$([ -f ~/graph_ok ] && echo true || echo false)
@@ -31,7 +32,7 @@ if [ "${COMPARE_STEPS:-0}" != 0 ]; then
   rm -rf ~/compare
   timeout "${COMPARE_TIMEOUT:-300}" python experiments/compare_rsl_rl.py --config configs/locomotion/walk.yaml \
     --env-steps "$COMPARE_STEPS" --num-envs "${COMPARE_ENVS:-1024}" --device cuda:0 --out ~/compare \
-    env.cuda_graph=$G ppo.cuda_graph=$PG 2>&1 | grep -v "^Module\|took .* ms" | tail -40
+    env.cuda_graph=$G ppo.cuda_graph=$PG ${COMPARE_ARGS:-} 2>&1 | grep -v "^Module\|took .* ms" | tail -40
   cp ~/compare/ours/curve.csv "$OUT/compare_ours_curve.csv"; cp ~/compare/rsl_rl/curve.csv "$OUT/compare_rsl_rl_curve.csv"
   cp ~/compare/summary.json "$OUT/compare_summary.json" 2>/dev/null
   cp ~/compare/compare_rsl_rl.png "$OUT/" 2>/dev/null
