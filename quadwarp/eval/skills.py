@@ -353,19 +353,24 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     import matplotlib.pyplot as plt
 
     names = list(result["skills"])
-    fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 3.2), squeeze=False)
-    for ax, skill in zip(axes[0], names):
+    fig, axes = plt.subplots(2, len(names), figsize=(3.6 * len(names), 5.6), squeeze=False, sharex="col")
+    for col, skill in enumerate(names):
         entry = result["skills"][skill]
         p = [r["param"] for r in entry["results"]]
-        s = [r["success_rate"] for r in entry["results"]]
-        ax.plot(p, s, "o-")
-        ax.set_title(skill)
-        ax.set_xlabel(entry["param_name"].replace("_m", " [m]"))
-        ax.set_ylim(-0.05, 1.05)
-        ax.grid(alpha=0.3)
+        top, bottom = axes[0][col], axes[1][col]
+        top.plot(p, [r["success_rate"] for r in entry["results"]], "o-")
+        top.set_title(skill)
+        top.set_ylim(-0.05, 1.05)
+        # how far the trials got, from the obstacle's near side (0); crossing needs its depth plus the margin
+        bottom.plot(p, [r.get("mean_reach_m", float("nan")) for r in entry["results"]], "s-", color="tab:orange")
+        bottom.axhline(0.0, color="0.5", lw=0.8)
+        bottom.set_xlabel(entry["param_name"].replace("_m", " [m]"))
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
         if skill == "crawl":
-            ax.invert_xaxis()  # harder to the right, as for the others
+            top.invert_xaxis()  # harder to the right, as for the others (shared with the row below)
     axes[0][0].set_ylabel("success rate")
+    axes[1][0].set_ylabel("mean reach past the near side [m]")
     fig.tight_layout()
     fig.savefig(paths["png"], dpi=100)
     plt.close(fig)
