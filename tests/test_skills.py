@@ -227,7 +227,7 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     rows = result["skills"]["leap"]["results"]
     assert [r["param"] for r in rows] == [0.2, 0.45] and all(r["trials"] == 1 for r in rows)
     assert all(0.0 <= r["success_rate"] <= 1.0 for r in rows)
-    # 0.3 s from 1.5 m before the gap: no trial reaches it, and the reach says so
+    # 0.3 s from SPAWN_GAP_M before the gap: no trial reaches it, and the reach says so
     assert all(-S.SPAWN_GAP_M - 0.1 < r["mean_reach_m"] < 0.0 for r in rows)
     assert {p.name for p in out.iterdir()} == {"skills.json", "skills.md", "skills.png"}
     assert "| 0.45 |" in (out / "skills.md").read_text()

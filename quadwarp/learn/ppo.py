@@ -325,8 +325,8 @@ class PPOTrainer:
         so it can be captured in a CUDA graph)."""
         cfg = self.cfg
         mb_size = flat.shape[0] // cfg.num_mini_batches
-        params = [p for p in self.model.parameters() if p.requires_grad]
         groups = grad_clip_groups(self.model, cfg.clip_grad_per_network)
+        params = [p for group in groups for p in group]  # every trainable parameter, once
         sums = torch.zeros(len(self.STAT_KEYS), device=self.device)
         for perm in perms:
             for i in range(cfg.num_mini_batches):

@@ -269,10 +269,11 @@ def enclosure(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 
         done.append((shape, width, h, scale, r_max))
         inner = r_max + 0.5 * width + rng.uniform(0.4, 1.0)
     shapes, widths, hs, r_in, r_out = zip(*done)
-    walls = heights.reshape(g.di.shape) != 0.0
+    heights = heights.reshape(g.di.shape)
+    walls = heights != 0.0
     # a point this close to the start has its 4 height-field corners (within 1.42 cells) off every wall
     clear = float(np.hypot(g.di, g.dj)[walls].min() - 1.5) * r if walls.any() else limit
-    return _tile("enclosure", d, seed, g, heights.reshape(g.di.shape), wall_height_m=max(hs), num_curves=len(done),
+    return _tile("enclosure", d, seed, g, heights, wall_height_m=max(hs), num_curves=len(done),
                  spawn_clear_m=clear,
                  curve_shapes=list(shapes), curve_heights_m=hs, curve_widths_m=widths, curve_min_radius_m=r_in,
                  curve_max_radius_m=r_out)
