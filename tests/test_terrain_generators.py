@@ -124,14 +124,16 @@ def test_stairs_step_height(kind, sign, d):
 def test_gap_width_and_depth(d, res):
     s = scene("gap", d, resolution=res)
     expected = 0.1 + 0.5 * d
+    depth = min(1.0, 0.15 + 1.5 * d)  # shallow first rows, 1 m from difficulty 0.57 on
+    assert s.meta["pit_depth_m"] == pytest.approx(depth)
     for angle in (0.0, math.pi / 2, math.pi, 3 * math.pi / 2):
         t, h = profile(s, angle, 3.9)
-        pits = runs(h < -0.5)  # the pit at half its depth
+        pits = runs(h < -0.5 * depth)  # the pit at half its depth
         assert len(pits) == 1
         a, b = pits[0]
         width = t[b - 1] - t[a] + 0.005
         assert abs(width - expected) <= res / 2 + 0.006
-        assert h[a:b].min() == pytest.approx(-1.0, abs=1e-6)
+        assert h[a:b].min() == pytest.approx(-depth, abs=1e-6)
         assert np.all(np.abs(h[: max(a - 40, 1)]) < 1e-6) and np.all(np.abs(h[b + 40:]) < 1e-6)  # ground both sides
         assert 0.7 <= t[a] <= 1.4  # platform around the start
     assert s.meta["gap_width_m"] == pytest.approx(width, abs=0.011)
@@ -410,7 +412,8 @@ def test_curriculum_difficulty_increases_along_rows():
         steps.append(np.abs(np.diff(h))[np.abs(np.diff(h)) > 1e-4].mean())
         gx, gy = s.spawns[3 * row + 1, :2]  # gap: pit extent at half depth along +y
         t = np.arange(0, 2.9, 0.005)
-        pit = runs(hf.height_at(np.full_like(t, gx), gy + t) < -0.5)
+        depth = s.meta["tiles"]["tile_meta"][3 * row + 1]["pit_depth_m"]  # deeper along the rows too
+        pit = runs(hf.height_at(np.full_like(t, gx), gy + t) < -0.5 * depth)
         gaps.append((pit[0][1] - pit[0][0]) * 0.005)
         clearances.append(lo[rows == row, 2].min())
     assert steps == pytest.approx([0.05, 0.14, 0.23], abs=1e-4)

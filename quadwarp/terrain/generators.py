@@ -21,7 +21,8 @@ import numpy as np
 from .scene import Boxes, HeightField, ObstacleType, Scene, quat_to_matrix
 
 PIT_DEPTH_M = 1.0
-"""Depth of gaps (pits) below the surrounding ground [m]."""
+"""Depth of gaps (pits) below the surrounding ground [m] (the gap tiles' from difficulty 0.57 on, test and
+navigation scenes')."""
 CLIMB_KEEP_OUT_M = 0.6
 CRAWL_KEEP_OUT_M = 0.5
 """Box footprints of the climb / crawl tiles keep this far from the start [m] (their meta's ``spawn_clear_m``)."""
@@ -193,8 +194,18 @@ def stairs_down(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
     return _stairs("stairs_down", difficulty, seed, size_m, resolution, -1.0)
 
 
+def gap_depth(difficulty: float) -> float:
+    """Pit depth of a gap tile [m]: 0.15 + 1.5 * difficulty, at most ``PIT_DEPTH_M`` (from difficulty 0.57 on).
+
+    The first rows' pits can be stepped into and out of, so a policy sees what a pit looks like, and learns to step
+    across it, before a misstep ends its episode (a walking policy meeting a 1 m pit first falls into it nearly
+    every time, and PPO then settles on standing at the edge)."""
+    return min(PIT_DEPTH_M, 0.15 + 1.5 * check_difficulty(difficulty))
+
+
 def gap(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1) -> Scene:
-    """A central platform ringed by a pit 1 m deep, of width 0.1 + 0.5 * difficulty [m], then ground at 0.
+    """A central platform ringed by a pit of width 0.1 + 0.5 * difficulty [m] and depth :func:`gap_depth`, then
+    ground at 0.
 
     The width is measured at half the pit depth: the number of pit samples along x times the resolution.
     """
@@ -202,9 +213,10 @@ def gap(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), 
     rng = np.random.default_rng(seed)
     p = g.cells(rng.uniform(0.8, 1.25))
     k = min(g.cells(0.1 + 0.5 * d), min(g.half) - p - 2)
-    heights = np.where((g.ring > p) & (g.ring <= p + k), -PIT_DEPTH_M, 0.0)
+    depth = gap_depth(d)
+    heights = np.where((g.ring > p) & (g.ring <= p + k), -depth, 0.0)
     r = g.resolution
-    return _tile("gap", d, seed, g, heights, gap_width_m=k * r, pit_depth_m=PIT_DEPTH_M,
+    return _tile("gap", d, seed, g, heights, gap_width_m=k * r, pit_depth_m=depth,
                  gap_start_m=(p + 0.5) * r, platform_size_m=2 * p * r, spawn_clear_m=p * r)
 
 
