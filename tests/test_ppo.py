@@ -80,6 +80,10 @@ def test_config_errors_name_the_key(tmp_path):
         load_config(PPOConfig, None, ["model.activation=swish"])
     with pytest.raises(ConfigError, match=r"'gamma'.*expected float"):
         load_config(PPOConfig, None, ["gamma=true"])
+    with pytest.raises(ConfigError, match=r"'gamma'.*expected float"):
+        load_config(PPOConfig, None, ["gamma=high"])
+    # YAML 1.1 reads 1e-5 (no dot) as a string; a float field takes it as the number it spells
+    assert load_config(PPOConfig, None, ["min_lr=1e-5", "learning_rate=3E-4"]).min_lr == 1e-5
 
 
 def test_field_docs_give_help_for_every_field():
@@ -376,8 +380,12 @@ def test_init_from_takes_networks_and_counts_not_optimizer(tmp_path):
     for (k, va), vb in zip(a.model.state_dict().items(), b.model.state_dict().values()):
         torch.testing.assert_close(va, vb, msg=k)
     assert not b.optimizer.state  # a fresh optimizer
+    # warm start under the adaptive schedule: from the floor, raised by the KL rule as the updates allow
+    assert b.learning_rate == b.cfg.min_lr and b.optimizer.param_groups[0]["lr"] == pytest.approx(b.cfg.min_lr)
     b.learn()
-    assert b.iteration == 3
+    assert b.iteration == 3 and b.learning_rate > b.cfg.min_lr
+    fixed = PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "d", schedule="fixed", init_from=str(policy)))
+    assert fixed.learning_rate == fixed.cfg.learning_rate  # a fixed schedule keeps its rate
     with pytest.raises(FileNotFoundError, match="ppo.init_from"):
         PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "c", init_from=str(tmp_path / "missing.pt")))
 

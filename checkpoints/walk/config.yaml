@@ -3,7 +3,7 @@ env:
   seed: 0
   clip_actions: 5.0
   action_scale: 0.25
-  cuda_graph: false
+  cuda_graph: true
   sim:
     physics_dt: 0.005
     decimation: 4
@@ -114,6 +114,7 @@ env:
     max_gravity_z: -0.5
     min_base_height_m: 0.12
     terrain_margin_m: 0.5
+    diverged_speed: 50.0
   terrain:
     kinds:
     - flat
@@ -140,6 +141,10 @@ env:
     box_cell_m: 1.0
     source: ground_truth
     compressor_checkpoint: null
+    compressor_precision: auto
+    compressor_cuda_graph: true
+    compressor_pad_channels: 0
+    compressor_compile: false
     lidar_rate_hz: 10.0
     lidar_points_per_frame: 4000
 ppo:
@@ -164,10 +169,13 @@ ppo:
   value_loss_coef: 1.0
   use_clipped_value_loss: true
   max_grad_norm: 1.0
+  clip_grad_per_network: false
   normalize_advantage: true
   auto_reset_env: false
   log_interval: 10
   tensorboard: true
+  init_from: null
+  cuda_graph: true
   tf32: true
   model:
     actor_hidden_dims:
@@ -190,4 +198,5 @@ ppo:
     - 32
     map_features: 64
     map_clip_m: 1.5
+    map_bf16: false
     normalize_obs: true

@@ -95,7 +95,9 @@ class PPOConfig:
     init_from: str | None = None
     """Start from the networks (weights and normalizers) of this checkpoint (a ``policy.pt`` or a full one), with its
     iteration and env-step counts so curves continue; optimizer, RNG and episodes start fresh (not an exact
-    resume: use ``--resume`` for that). None: random initialization."""
+    resume: use ``--resume`` for that). Under the adaptive schedule the learning rate starts at ``min_lr`` and
+    climbs as the KL allows (a fresh Adam's first steps move every weight by about the learning rate: at 1e-3 the
+    first update of a trained policy reached a KL of 2.8 and undid ~100 iterations). None: random initialization."""
     cuda_graph: bool = True
     """On CUDA (one process): replay the whole update (every epoch's minibatch steps: loss, backward, gradient clip,
     Adam, KL-adaptive learning rate) from one CUDA graph, captured at the first update. It computes the same as the
@@ -457,6 +459,10 @@ class PPOTrainer:
         except RuntimeError as err:
             raise ValueError(f"ppo.init_from: {path} holds networks of another shape ({err})") from None
         self.iteration, self.total_env_steps = int(ckpt["iteration"]), int(ckpt["total_env_steps"])
+        if self.cfg.schedule == "adaptive":  # warm start: see PPOConfig.init_from
+            self.learning_rate = self.cfg.min_lr
+            self._lr.fill_(self.learning_rate)
+            self._set_optimizer_lr()
         self._graph = None
 
     def resume(self, path: str | os.PathLike) -> None:
