@@ -1,5 +1,6 @@
-# Leap over gaps (paper III-C leaping specialist): gap tiles (a pit 1 m deep around the start) whose curriculum
-# rows widen the gap, width 0.1 + 0.5 * difficulty (row 0: 0.1 m .. last row: 0.6 m; Table III 0.45 m).
+# Leap over gaps (paper III-C leaping specialist): gap tiles (a pit ringing the start) whose curriculum rows widen
+# the gap, width 0.1 + 0.5 * difficulty (row 0: 0.1 m .. last row: 0.6 m; Table III 0.45 m), and deepen it,
+# 0.15 m on row 0 to 1 m from difficulty 0.57 on (quadwarp.terrain.generators.gap_depth).
 # Faster forward-biased commands (with stops, for Leap-Stop), no base-height target (the ground under a leap is
 # the pit bottom), softer vertical-velocity penalty, longer flight rewarded.
 # Train: quadwarp train configs/locomotion/leap.yaml [KEY=VALUE ...]; evaluate: quadwarp eval skills RUN_DIR --skill leap

@@ -197,9 +197,9 @@ def stairs_down(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
 def gap_depth(difficulty: float) -> float:
     """Pit depth of a gap tile [m]: 0.15 + 1.5 * difficulty, at most ``PIT_DEPTH_M`` (from difficulty 0.57 on).
 
-    The first rows' pits can be stepped into and out of, so a policy sees what a pit looks like, and learns to step
-    across it, before a misstep ends its episode (a walking policy meeting a 1 m pit first falls into it nearly
-    every time, and PPO then settles on standing at the edge)."""
+    The first rows' pits can be stepped into and out of, so that a policy can learn to step across a pit before a
+    misstep ends its episode. (With 1 m pits on every row, the walking policy a leap run starts from ended nearly
+    every episode at the pit, and that run settled on standing still wherever a pit was in its map.)"""
     return min(PIT_DEPTH_M, 0.15 + 1.5 * check_difficulty(difficulty))
 
 
