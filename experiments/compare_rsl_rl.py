@@ -18,6 +18,8 @@ Fairness choices:
   anyway; the summary then records that the inputs differ.
 * Gradient clipping: rsl_rl 5.x clips the actor's and the critic's gradients apart, so ours runs with
   ``ppo.clip_grad_per_network=true`` here (its default is one norm over all parameters, as rsl_rl 1.x).
+* Observation normalization: rsl_rl does not clamp normalized observations, ours by default to +-5, so ours runs
+  with ``ppo.model.obs_clip=0`` here (pass ``ppo.model.obs_clip=5`` to compare the default; the summary then says so).
 * Curves are computed identically for both: per iteration, the mean return / length of the episodes that end
   in it and the mean per-step reward (our trainer's bookkeeping; the adapter repeats it for rsl_rl).
 * Timing: per iteration, rollout + update (ours: ``collection_s + learn_s``, rsl_rl: ``collect_time +
@@ -112,6 +114,9 @@ def mismatches(p: PPOConfig) -> list[str]:
         out.append("rsl_rl always normalizes advantages over the rollout, ours is set not to")
     if not p.clip_grad_per_network:
         out.append("rsl_rl 5.x clips the actor's and the critic's gradients apart, ours over all parameters at once")
+    if p.model.normalize_obs and p.model.obs_clip > 0:
+        out.append(f"ours clamps normalized observations to +-{p.model.obs_clip:g} (ppo.model.obs_clip), rsl_rl does "
+                   "not")
     return out
 
 
@@ -308,7 +313,8 @@ def main(argv: list[str] | None = None) -> dict:
             ap.error(f"unknown learner {s!r}: choose from {LEARNERS}")
     out = Path(args.out) if args.out else REPO / "runs" / "compare_rsl_rl" / time.strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
-    overrides = ["ppo.model.use_map=false", "ppo.clip_grad_per_network=true", "ppo.tensorboard=false", *args.overrides]
+    overrides = ["ppo.model.use_map=false", "ppo.clip_grad_per_network=true", "ppo.model.obs_clip=0",
+                 "ppo.tensorboard=false", *args.overrides]
 
     def fresh_cfg() -> TrainConfig:
         return resolve(args.config, overrides, args.num_envs, args.device)

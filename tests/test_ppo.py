@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 import os
 import socket
 from dataclasses import dataclass, field
@@ -128,6 +129,19 @@ def test_normalizer_matches_batch_moments_and_freezes_in_eval():
     from quadwarp.profiling import host_reads
 
     assert host_reads(lambda: norm.update(x[:50])) == []  # no host sync in a training update
+
+
+@pytest.mark.parametrize("clip", (5.0, 0.0))
+def test_normalizer_clamps_unless_clip_is_zero(clip):
+    norm = RunningNormalizer(2, clip=clip)
+    norm.update(torch.tensor([[-1.0, 0.0], [1.0, 0.0]]))  # mean 0, var (1, 0)
+    out = norm(torch.tensor([[100.0, 0.0]]))
+    expected = 5.0 if clip else 100.0 / math.sqrt(1.0 + 1e-2)
+    assert float(out[0, 0]) == pytest.approx(expected)
+    ac = ActorCritic({"policy": (45,), "critic": (48,)}, 12, ModelConfig(**SMALL_MODEL, obs_clip=clip))
+    assert ac.policy_net.encoder.normalizer.clip == clip  # the config reaches the model's normalizers
+    with pytest.raises(ValueError, match="clip must be >= 0"):
+        RunningNormalizer(2, clip=-1.0)
 
 
 def test_actor_critic_without_map_and_map_encoder_shape():

@@ -54,6 +54,10 @@ class ModelConfig:
     and the losses stay fp32): cheaper convolutions in the PPO update, at bf16 precision for the map features."""
     normalize_obs: bool = True
     """Normalize the vector observations with running mean / std (updated by the trainer)."""
+    obs_clip: float = 5.0
+    """Normalized vector observations are clamped to [-obs_clip, obs_clip]; 0: no clamp (as rsl_rl). On the toy env
+    at 4096 robots, one seed, no clamp learned as much as rsl_rl and the clamp 3 % less
+    (experiments/results/compare_rsl_rl_toy_cpu_4096/)."""
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int, activation: str) -> nn.Sequential:
@@ -99,7 +103,7 @@ class ObsEncoder(nn.Module):
 
     def __init__(self, obs_dim: int, map_shape: tuple[int, int, int] | None, cfg: ModelConfig):
         super().__init__()
-        self.normalizer = RunningNormalizer(obs_dim) if cfg.normalize_obs else None
+        self.normalizer = RunningNormalizer(obs_dim, clip=cfg.obs_clip) if cfg.normalize_obs else None
         self.map_encoder = (MapEncoder(map_shape, cfg.map_channels, cfg.map_features, cfg.map_clip_m, cfg.activation,
                                        cfg.map_bf16) if map_shape is not None else None)
         self.out_dim = obs_dim + (cfg.map_features if map_shape is not None else 0)

@@ -20,8 +20,10 @@ class RunningNormalizer(nn.Module):
         shape = (shape,) if isinstance(shape, int) else tuple(shape)
         self.eps = eps
         """Added to the variance before the square root, so near-constant inputs stay finite."""
-        self.clip = clip
-        """Normalized values are clamped to [-clip, clip]."""
+        if clip < 0:
+            raise ValueError(f"normalizer clip must be >= 0 (0: no clamp), got {clip}")
+        self.clip = float(clip)
+        """Normalized values are clamped to [-clip, clip]; 0: not clamped."""
         self.register_buffer("mean", torch.zeros(shape, dtype=torch.float64))
         """Running mean. Shape: ``shape``; float64 so long runs do not drift."""
         self.register_buffer("var", torch.ones(shape, dtype=torch.float64))
@@ -32,7 +34,8 @@ class RunningNormalizer(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Normalized ``x``. Shape: (..., *shape), same as the input."""
         std = torch.sqrt(self.var + self.eps).to(x.dtype)
-        return ((x - self.mean.to(x.dtype)) / std).clamp(-self.clip, self.clip)
+        out = (x - self.mean.to(x.dtype)) / std
+        return out.clamp(-self.clip, self.clip) if self.clip > 0 else out
 
     @torch.no_grad()
     def update(self, x: torch.Tensor) -> None:
