@@ -55,9 +55,8 @@ class ModelConfig:
     normalize_obs: bool = True
     """Normalize the vector observations with running mean / std (updated by the trainer)."""
     obs_clip: float = 5.0
-    """Normalized vector observations are clamped to [-obs_clip, obs_clip]; 0: no clamp (as rsl_rl). On the toy env
-    at 4096 robots, one seed, no clamp learned as much as rsl_rl and the clamp 3 % less
-    (experiments/results/compare_rsl_rl_toy_cpu_4096/)."""
+    """Normalized vector observations are clamped to [-obs_clip, obs_clip]; 0: no clamp (as rsl_rl; the rsl_rl
+    comparison's setting, experiments/results/compare_rsl_rl_toy_cpu_4096/)."""
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int, activation: str) -> nn.Sequential:
