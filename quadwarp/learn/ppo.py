@@ -355,6 +355,12 @@ class PPOTrainer:
                                      for k in self.STAT_KEYS])
         return sums
 
+    def _set_learning_rate(self, lr: float) -> None:
+        """Set the learning rate everywhere it lives: ``learning_rate``, the device tensor ``_lr``, the optimizer."""
+        self.learning_rate = float(lr)
+        self._lr.fill_(self.learning_rate)
+        self._set_optimizer_lr()
+
     def _set_optimizer_lr(self) -> None:
         """Point the optimizer at ``_lr`` (the tensor itself on CUDA, its value on the CPU)."""
         for group in self.optimizer.param_groups:
@@ -460,9 +466,7 @@ class PPOTrainer:
             raise ValueError(f"ppo.init_from: {path} holds networks of another shape ({err})") from None
         self.iteration, self.total_env_steps = int(ckpt["iteration"]), int(ckpt["total_env_steps"])
         if self.cfg.schedule == "adaptive":  # warm start: see PPOConfig.init_from
-            self.learning_rate = self.cfg.min_lr
-            self._lr.fill_(self.learning_rate)
-            self._set_optimizer_lr()
+            self._set_learning_rate(self.cfg.min_lr)
         self._graph = None
 
     def resume(self, path: str | os.PathLike) -> None:
@@ -471,9 +475,7 @@ class PPOTrainer:
         self.model.load_state_dict(ckpt["model"])
         self.optimizer.load_state_dict(ckpt["optimizer"])
         self.iteration, self.total_env_steps = int(ckpt["iteration"]), int(ckpt["total_env_steps"])
-        self.learning_rate = float(ckpt["learning_rate"])
-        self._lr.fill_(self.learning_rate)
-        self._set_optimizer_lr()  # loading replaced the groups' lr with the saved one
+        self._set_learning_rate(ckpt["learning_rate"])  # loading replaced the groups' lr with the saved one
         self._graph = None  # the optimizer's state tensors are new: capture again
         ranks = ckpt["ranks"]
         if len(ranks) != self.world_size and self.rank == 0:
