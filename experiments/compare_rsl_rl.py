@@ -18,8 +18,11 @@ Fairness choices:
   anyway; the summary then records that the inputs differ.
 * Gradient clipping: rsl_rl 5.x clips the actor's and the critic's gradients apart, so ours runs with
   ``ppo.clip_grad_per_network=true`` here (its default is one norm over all parameters, as rsl_rl 1.x).
-* Observation normalization: rsl_rl does not clamp normalized observations, ours by default to +-5, so ours runs
-  with ``ppo.model.obs_clip=0`` here (pass ``ppo.model.obs_clip=5`` to compare the default; the summary then says so).
+* Observation normalization: rsl_rl does not clamp normalized observations, ours by default to +-5, and divides by
+  ``std + eps``, ours by default by ``sqrt(var + eps)``, so ours runs with ``ppo.model.obs_clip=0
+  ppo.model.obs_norm_eps_on=std`` here (other values: the summary says they are not like for like).
+* Minibatches: rsl_rl splits the rollout into minibatches once per update and reuses the split every epoch, ours by
+  default draws a new one each epoch, so ours runs with ``ppo.shuffle_each_epoch=false`` here.
 * Curves are computed identically for both: per iteration, the mean return / length of the episodes that end
   in it and the mean per-step reward (our trainer's bookkeeping; the adapter repeats it for rsl_rl).
 * Timing: per iteration, rollout + update (ours: ``collection_s + learn_s``, rsl_rl: ``collect_time +
@@ -117,6 +120,11 @@ def mismatches(p: PPOConfig) -> list[str]:
     if p.model.normalize_obs and p.model.obs_clip > 0:
         out.append(f"ours clamps normalized observations to +-{p.model.obs_clip:g} (ppo.model.obs_clip), rsl_rl does "
                    "not")
+    if p.model.normalize_obs and p.model.obs_norm_eps_on != "std":
+        out.append("rsl_rl's normalizer divides by std + eps, ours by sqrt(var + eps) (ppo.model.obs_norm_eps_on)")
+    if p.shuffle_each_epoch:
+        out.append("rsl_rl splits the rollout into minibatches once per update, ours anew every epoch "
+                   "(ppo.shuffle_each_epoch)")
     return out
 
 
@@ -314,7 +322,8 @@ def main(argv: list[str] | None = None) -> dict:
     out = Path(args.out) if args.out else REPO / "runs" / "compare_rsl_rl" / time.strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     overrides = ["ppo.model.use_map=false", "ppo.clip_grad_per_network=true", "ppo.model.obs_clip=0",
-                 "ppo.tensorboard=false", *args.overrides]
+                 "ppo.model.obs_norm_eps_on=std", "ppo.shuffle_each_epoch=false", "ppo.tensorboard=false",
+                 *args.overrides]
 
     def fresh_cfg() -> TrainConfig:
         return resolve(args.config, overrides, args.num_envs, args.device)

@@ -144,6 +144,37 @@ def test_normalizer_clamps_unless_clip_is_zero(clip):
         RunningNormalizer(2, clip=-1.0)
 
 
+@pytest.mark.parametrize("eps_on", ("variance", "std"))
+def test_normalizer_eps_on_variance_or_std(eps_on):
+    norm = RunningNormalizer(1, clip=0.0, eps_on=eps_on)
+    norm.update(torch.tensor([[-0.05], [0.05]]))  # mean 0, std 0.05
+    out = float(norm(torch.tensor([[1.0]]))[0, 0])
+    expected = 1.0 / (math.sqrt(0.05 ** 2 + 1e-2) if eps_on == "variance" else 0.05 + 1e-2)
+    assert out == pytest.approx(expected, rel=1e-6)
+    ac = ActorCritic({"policy": (45,), "critic": (48,)}, 12, ModelConfig(**SMALL_MODEL, obs_norm_eps_on=eps_on))
+    assert ac.value_net.encoder.normalizer.eps_on == eps_on
+    with pytest.raises(ValueError, match="eps_on must be"):
+        RunningNormalizer(1, eps_on="var")
+
+
+@pytest.mark.parametrize("shuffle_each_epoch", (True, False))
+def test_minibatch_permutation_per_epoch_or_per_update(tmp_path, monkeypatch, shuffle_each_epoch):
+    cfg = small_cfg(tmp_path, num_steps_per_env=4, num_learning_epochs=3, num_mini_batches=2,
+                    shuffle_each_epoch=shuffle_each_epoch)
+    trainer = PPOTrainer(ToyLocomotionEnv(8), cfg)
+    seen = []
+    monkeypatch.setattr(trainer, "_epochs", lambda flat, perms: seen.append(perms.clone()) or
+                        torch.zeros(len(trainer.STAT_KEYS)))
+    batch, _ = trainer.collect()
+    trainer.update(batch)
+    perms = seen[0]
+    assert perms.shape == (3, 32)
+    for row in perms:
+        assert torch.equal(row.sort().values, torch.arange(32))
+    same = all(torch.equal(perms[0], row) for row in perms[1:])
+    assert same != shuffle_each_epoch
+
+
 def test_actor_critic_without_map_and_map_encoder_shape():
     ac = ActorCritic({"policy": (45,), "critic": (48,)}, 12, ModelConfig(**SMALL_MODEL))
     assert not ac.uses_map and ac.in_keys == ["policy", "critic"]

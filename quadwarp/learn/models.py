@@ -57,6 +57,9 @@ class ModelConfig:
     obs_clip: float = 5.0
     """Normalized vector observations are clamped to [-obs_clip, obs_clip]; 0: no clamp (as rsl_rl; the rsl_rl
     comparison's setting, experiments/results/compare_rsl_rl_toy_cpu_4096/)."""
+    obs_norm_eps_on: Literal["variance", "std"] = "variance"
+    """Where the normalizer's eps (1e-2) goes: ``sqrt(var + eps)`` ("variance") or ``std + eps`` ("std", as
+    rsl_rl). With "variance" an input of std 0.05 is divided by 0.11, with "std" by 0.06."""
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int, activation: str) -> nn.Sequential:
@@ -102,7 +105,8 @@ class ObsEncoder(nn.Module):
 
     def __init__(self, obs_dim: int, map_shape: tuple[int, int, int] | None, cfg: ModelConfig):
         super().__init__()
-        self.normalizer = RunningNormalizer(obs_dim, clip=cfg.obs_clip) if cfg.normalize_obs else None
+        self.normalizer = (RunningNormalizer(obs_dim, clip=cfg.obs_clip, eps_on=cfg.obs_norm_eps_on)
+                           if cfg.normalize_obs else None)
         self.map_encoder = (MapEncoder(map_shape, cfg.map_channels, cfg.map_features, cfg.map_clip_m, cfg.activation,
                                        cfg.map_bf16) if map_shape is not None else None)
         self.out_dim = obs_dim + (cfg.map_features if map_shape is not None else 0)

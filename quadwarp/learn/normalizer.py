@@ -15,11 +15,16 @@ class RunningNormalizer(nn.Module):
     all ranks first, so every rank keeps the same statistics.
     """
 
-    def __init__(self, shape: tuple[int, ...] | int, eps: float = 1e-2, clip: float = 5.0):
+    def __init__(self, shape: tuple[int, ...] | int, eps: float = 1e-2, clip: float = 5.0,
+                 eps_on: str = "variance"):
         super().__init__()
         shape = (shape,) if isinstance(shape, int) else tuple(shape)
         self.eps = eps
-        """Added to the variance before the square root, so near-constant inputs stay finite."""
+        """Keeps near-constant inputs finite: added to the variance before the square root (``eps_on="variance"``,
+        ``sqrt(var + eps)``) or to the std (``"std"``, ``std + eps``, as rsl_rl's EmpiricalNormalization)."""
+        if eps_on not in ("variance", "std"):
+            raise ValueError(f"normalizer eps_on must be 'variance' or 'std', got {eps_on!r}")
+        self.eps_on = eps_on
         if clip < 0:
             raise ValueError(f"normalizer clip must be >= 0 (0: no clamp), got {clip}")
         self.clip = float(clip)
@@ -33,7 +38,8 @@ class RunningNormalizer(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Normalized ``x``. Shape: (..., *shape), same as the input."""
-        std = torch.sqrt(self.var + self.eps).to(x.dtype)
+        var = self.var.to(x.dtype)
+        std = torch.sqrt(var + self.eps) if self.eps_on == "variance" else torch.sqrt(var) + self.eps
         out = (x - self.mean.to(x.dtype)) / std
         return out.clamp(-self.clip, self.clip) if self.clip > 0 else out
 
@@ -64,4 +70,4 @@ class RunningNormalizer(nn.Module):
         self.count.copy_(total)
 
     def extra_repr(self) -> str:
-        return f"shape={tuple(self.mean.shape)}, clip={self.clip}"
+        return f"shape={tuple(self.mean.shape)}, clip={self.clip}, eps_on={self.eps_on}"

@@ -67,6 +67,8 @@ class PPOConfig:
     """Passes over the rollout per iteration."""
     num_mini_batches: int = 4
     """Minibatches per epoch (the rollout of N envs x num_steps_per_env is split into this many)."""
+    shuffle_each_epoch: bool = True
+    """Draw a new minibatch split every epoch; False: one permutation for all epochs of an update (as rsl_rl)."""
     gamma: float = 0.99
     """Discount factor per policy step."""
     lam: float = 0.95
@@ -293,7 +295,8 @@ class PPOTrainer:
         # the advantages are in: the minibatches need no "next" entries (half the data, copied every minibatch)
         flat = batch.exclude("next").reshape(-1)
         perms = torch.stack([torch.randperm(flat.shape[0], device=self.device)
-                             for _ in range(cfg.num_learning_epochs)])
+                             for _ in range(cfg.num_learning_epochs if cfg.shuffle_each_epoch else 1)])
+        perms = perms.expand(cfg.num_learning_epochs, -1)
         if self._graphed:
             if self._graph is None or not self._graph.fits(flat):
                 try:

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Ours alone against rsl_rl curves stored in experiments/results (repo root, after staging): for each "SEED:DIR"
+# argument, `compare_rsl_rl.py --learners ours` with ppo.seed=env.seed=SEED and DIR's rsl_rl_curve.csv as the
+# rsl_rl side (same config, robots and env-steps as when DIR was made: COMPARE_STEPS, COMPARE_ENVS). COMPARE_ARGS:
+# more overrides for ours. Everything comes back as $OUT/ours_vs_stored.tar (seed<S>/{ours/curve.csv,summary.json,
+# compare_rsl_rl.png}).
+#   COMPARE_ARGS="ppo.model.obs_norm_eps_on=std" bash experiments/gpu/ours_vs_stored.sh \
+#     0:experiments/results/compare_rsl_rl_h100_4096 1:experiments/results/compare_rsl_rl_h100_4096_clip_per_network_seed1
+set -u
+OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
+G=$([ -f ~/graph_ok ] && echo true || echo false)
+PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
+mkdir -p ~/ovs  # earlier calls' seeds stay (a seed run again starts over) and come back too
+for SD in "$@"; do
+  S=${SD%%:*}; D=${SD#*:}
+  rm -rf ~/ovs/seed$S && mkdir -p ~/ovs/seed$S/rsl_rl && cp "$D/rsl_rl_curve.csv" ~/ovs/seed$S/rsl_rl/curve.csv
+  timeout "${COMPARE_TIMEOUT:-300}" python experiments/compare_rsl_rl.py --config configs/locomotion/walk.yaml \
+    --env-steps "${COMPARE_STEPS:-2e7}" --num-envs "${COMPARE_ENVS:-4096}" --device cuda:0 --out ~/ovs/seed$S \
+    --learners ours env.cuda_graph=$G ppo.cuda_graph=$PG ppo.seed=$S env.seed=$S ${COMPARE_ARGS:-} 2>&1 \
+    | grep -v "^Module\|took .* ms" | tail -6 | sed "s/^/[seed$S] /"
+done
+tar -C ~/ovs -cf "$OUT/ours_vs_stored.tar" .
