@@ -29,6 +29,11 @@ Fairness choices:
   learn_time``); both end on a host sync. Throughput ("mean_steps_per_s") is env-steps / time over all
   iterations but the first (which compiles kernels / captures CUDA graphs). No logging inside the timed part:
   our TensorBoard is off, rsl_rl gets no log_dir (no writer, no checkpoints), its per-step NaN check is off.
+* Curriculum: on the Newton env the returns of the curves depend on the curriculum row each learner's robots have
+  reached (a learner that climbs faster meets harder terrain), so the curves carry the mean row
+  (``terrain_level``) and, after training, both final policies act deterministically on one fresh env with every
+  row alike and no curriculum moves (``--eval-steps``, ``EVAL_OVERRIDES``): its mean per-step reward, fall rate and
+  tracking error compare the policies themselves (``summary["eval"]``, each learner's ``eval.json``).
 * Learners run one after the other in this process (``--learners`` picks; order as given, ours first by
   default). Each writes ``<out>/<learner>/curve.csv``; a learner not run this time is read back from there, so
   the two can also run in separate processes.
@@ -53,12 +58,15 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from quadwarp.config import to_dict  # noqa: E402
+from quadwarp.fileio import write_bytes_atomic  # noqa: E402
 from quadwarp.learn.ppo import PPOConfig  # noqa: E402
 from quadwarp.learn.train import TrainConfig, resolve  # noqa: E402
 
 LEARNERS = ("ours", "rsl_rl")
 CURVE_COLUMNS = ["iteration", "env_steps", "mean_return", "mean_episode_length", "mean_step_reward", "episodes",
-                 "iteration_s", "wall_s", "steps_per_s"]
+                 "iteration_s", "wall_s", "steps_per_s", "terrain_level"]
+EVAL_OVERRIDES = ["env.curriculum.enabled=false", "env.curriculum.max_init_level=1000", "env.domain_rand.enabled=false"]
+"""The final evaluation's env (Newton env): every curriculum row equally, no curriculum moves, no randomization."""
 
 
 def rsl_rl_train_cfg(p: PPOConfig, flatten_map: bool = False) -> dict:
@@ -152,7 +160,48 @@ def _free(*objs) -> None:
         torch.cuda.empty_cache()
 
 
-def run_ours(cfg: TrainConfig, iterations: int, out: Path, toy: bool) -> list[dict]:
+def _terrain_level(env) -> float:
+    level = getattr(env, "terrain_level", None)
+    return float(level.float().mean()) if level is not None else float("nan")
+
+
+@torch.no_grad()
+def evaluate(cfg: TrainConfig, act, steps: int, toy: bool) -> dict:
+    """Both learners' final policies, acting deterministically (``act``: observation groups -> actions), on the same
+    fresh env: seed ``env.seed + 1000`` (starts and commands no training run saw) and, on the Newton env,
+    ``EVAL_OVERRIDES`` (all curriculum rows alike: the curves' returns depend on the row each learner's curriculum
+    reached, this does not). Returns the mean per-step reward, the mean return and length of the episodes that
+    ended, the fall rate (episodes ended by a termination / episodes ended) and, on the Newton env, the mean linear
+    velocity tracking error [m/s]."""
+    from quadwarp.learn.rsl_rl_adapter import RslRlVecEnv
+
+    cfg.env.seed += 1000
+    env = make_env(cfg, toy)
+    try:
+        env.set_seed(cfg.env.seed)
+    except NotImplementedError:
+        pass
+    vec = RslRlVecEnv(env)
+    obs = vec.get_observations()
+    ended = torch.zeros(3, device=vec.device)  # episodes ended, of them terminations, tracking error sum
+    for _ in range(steps):
+        obs, _, dones, extras = vec.step(act(obs))
+        d = dones.bool()
+        err = ((env.base_lin_vel[:, :2] - env.commands[:, :2]).norm(dim=1).mean() if not toy
+               else torch.zeros((), device=vec.device))
+        ended += torch.stack([d.sum().float(), (d & ~extras["time_outs"].bool()).sum().float(), err])
+    st = vec.pop_stats()
+    n_end, n_term, err_sum = ended.tolist()
+    _free(vec)
+    return {"steps": steps, "num_envs": cfg.env.num_envs, "seed": cfg.env.seed,
+            "overrides": [] if toy else EVAL_OVERRIDES, "mean_step_reward": st["mean_step_reward"],
+            "mean_return": st["mean_return"], "mean_episode_length": st["mean_episode_length"],
+            "episodes": st["episodes"], "fall_rate": n_term / n_end if n_end else 0.0,
+            "mean_lin_vel_error_mps": err_sum / steps if not toy else None}
+
+
+def run_ours(cfg: TrainConfig, iterations: int, out: Path, toy: bool, eval_cfg: TrainConfig | None = None,
+             eval_steps: int = 0) -> tuple[list[dict], dict | None]:
     from quadwarp.learn.ppo import PPOTrainer
 
     cfg.ppo.max_iterations = iterations
@@ -175,12 +224,19 @@ def run_ours(cfg: TrainConfig, iterations: int, out: Path, toy: bool) -> list[di
         rows.append({"iteration": int(r["iteration"]), "env_steps": int(float(r["env_steps"])),
                      "mean_return": _num(r["mean_return"]), "mean_episode_length": _num(r["mean_episode_length"]),
                      "mean_step_reward": _num(r["mean_step_reward"]), "episodes": int(float(r["episodes"])),
-                     "iteration_s": it_s, "wall_s": wall, "steps_per_s": steps / max(it_s, 1e-9)})
-    _free(trainer, env)
-    return rows
+                     "iteration_s": it_s, "wall_s": wall, "steps_per_s": steps / max(it_s, 1e-9),
+                     "terrain_level": _num(r.get("env/terrain_level"))})
+    _free(env)
+    result = None
+    if eval_steps > 0:
+        model = trainer.model.eval()  # the adapter names the actor's group "policy" whatever the policy_key
+        result = evaluate(eval_cfg, lambda obs: model.policy_net(obs["policy"])[0], eval_steps, toy)
+    _free(trainer)
+    return rows, result
 
 
-def run_rsl_rl(cfg: TrainConfig, iterations: int, toy: bool) -> list[dict]:
+def run_rsl_rl(cfg: TrainConfig, iterations: int, toy: bool, eval_cfg: TrainConfig | None = None,
+               eval_steps: int = 0) -> tuple[list[dict], dict | None]:
     from rsl_rl.runners import OnPolicyRunner
 
     from quadwarp.learn.rsl_rl_adapter import RslRlVecEnv
@@ -206,7 +262,7 @@ def run_rsl_rl(cfg: TrainConfig, iterations: int, toy: bool) -> list[dict]:
         rows.append({"iteration": len(rows) + 1, "env_steps": total[0], "mean_return": st["mean_return"],
                      "mean_episode_length": st["mean_episode_length"], "mean_step_reward": st["mean_step_reward"],
                      "episodes": st["episodes"], "iteration_s": it_s, "wall_s": total[1],
-                     "steps_per_s": st["env_steps"] / max(it_s, 1e-9)})
+                     "steps_per_s": st["env_steps"] / max(it_s, 1e-9), "terrain_level": _terrain_level(env)})
         if len(rows) % every == 0 or len(rows) == iterations:
             r = rows[-1]
             print(f"[rsl_rl] it {r['iteration']}/{iterations} steps {r['env_steps']} return {r['mean_return']:.4g} "
@@ -216,8 +272,12 @@ def run_rsl_rl(cfg: TrainConfig, iterations: int, toy: bool) -> list[dict]:
 
     runner.logger.log = log
     runner.learn(iterations)
-    _free(runner, vec)
-    return rows
+    _free(vec)
+    result = None
+    if eval_steps > 0:
+        result = evaluate(eval_cfg, runner.get_inference_policy(str(cfg.ppo.device)), eval_steps, toy)
+    _free(runner)
+    return rows, result
 
 
 def _num(v) -> float:
@@ -271,7 +331,8 @@ def plot(curves: dict[str, list[dict]], path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    levels = any(math.isfinite(r.get("terrain_level", float("nan"))) for rows in curves.values() for r in rows)
+    fig, axes = plt.subplots(1, 4 if levels else 3, figsize=(21 if levels else 16, 4.5))
     style = {"ours": dict(color="tab:blue", label="ours (quadwarp PPOTrainer)"),
              "rsl_rl": dict(color="tab:orange", label="rsl_rl OnPolicyRunner")}
     for name, rows in curves.items():
@@ -279,8 +340,10 @@ def plot(curves: dict[str, list[dict]], path: Path, title: str) -> None:
         axes[0].plot(x, [r["mean_return"] for r in rows], **style[name])
         axes[1].plot([r["wall_s"] for r in rows], [r["mean_return"] for r in rows], **style[name])
         axes[2].plot(x, [r["steps_per_s"] for r in rows], **style[name])
-    for ax, xl, yl in zip(axes, ["env steps", "wall-clock s (rollout + update)", "env steps"],
-                          ["mean episode return", "mean episode return", "env steps / s"]):
+        if levels:
+            axes[3].plot(x, [r.get("terrain_level", float("nan")) for r in rows], **style[name])
+    for ax, xl, yl in zip(axes, ["env steps", "wall-clock s (rollout + update)", "env steps", "env steps"],
+                          ["mean episode return", "mean episode return", "env steps / s", "mean curriculum row"]):
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.grid(alpha=0.3)
@@ -312,6 +375,8 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--out", default=None, help="output folder (default runs/compare_rsl_rl/<time>)")
     ap.add_argument("--learners", default="ours,rsl_rl",
                     help="which to run, in this order; a learner left out is read from <out>/<name>/curve.csv")
+    ap.add_argument("--eval-steps", type=int, default=1000,
+                    help="steps of the final evaluation of both policies on one fresh env (0: none)")
     ap.add_argument("overrides", nargs="*", help="KEY=VALUE config overrides (env.* / ppo.*)")
     args = ap.parse_args(argv)
 
@@ -337,16 +402,28 @@ def main(argv: list[str] | None = None) -> dict:
 
     curves: dict[str, list[dict]] = {}
     wall: dict[str, float] = {}
+    evals: dict[str, dict] = {}
+    if args.eval_steps > 0 and cfg.ppo.model.use_map:
+        print("no final evaluation: ppo.model.use_map=true (the evaluation feeds the vector groups only)", flush=True)
+        args.eval_steps = 0
     for name in run_now:
         t0 = time.perf_counter()
-        rows = run_ours(fresh_cfg(), iterations, out, args.toy) if name == "ours" else \
-            run_rsl_rl(fresh_cfg(), iterations, args.toy)
+        eval_cfg = resolve(args.config, [*overrides, *([] if args.toy else EVAL_OVERRIDES)], args.num_envs,
+                           args.device)
+        run = run_ours if name == "ours" else run_rsl_rl
+        rows, result = (run(fresh_cfg(), iterations, out, args.toy, eval_cfg, args.eval_steps) if name == "ours"
+                        else run(fresh_cfg(), iterations, args.toy, eval_cfg, args.eval_steps))
         wall[name] = time.perf_counter() - t0
         write_curve(rows, out / name / "curve.csv")
         curves[name] = rows
+        if result is not None:
+            evals[name] = result
+            write_bytes_atomic(out / name / "eval.json", json.dumps(_jsonable(result), indent=2).encode())
     for name in LEARNERS:
         if name not in curves and (out / name / "curve.csv").is_file():
             curves[name] = read_curve(out / name / "curve.csv")
+        if name not in evals and (out / name / "eval.json").is_file():
+            evals[name] = json.loads((out / name / "eval.json").read_text())
 
     stats = {name: summarize(rows) for name, rows in curves.items()}
     for name, secs in wall.items():
@@ -368,6 +445,13 @@ def main(argv: list[str] | None = None) -> dict:
         summary["ratio_steps_per_s_ours_over_rsl_rl"] = _ratio(o["mean_steps_per_s"], r["mean_steps_per_s"])
         summary["ours_learns_at_least_as_well"] = bool(o["final_mean_return"] >= r["final_mean_return"])
         summary["ours_at_least_as_fast"] = bool(o["mean_steps_per_s"] >= r["mean_steps_per_s"])
+    if evals:
+        summary["eval"] = evals
+    if "ours" in evals and "rsl_rl" in evals:
+        o, r = evals["ours"], evals["rsl_rl"]
+        summary["ratio_eval_step_reward_ours_over_rsl_rl"] = _ratio(o["mean_step_reward"], r["mean_step_reward"])
+        summary["diff_eval_step_reward_ours_minus_rsl_rl"] = o["mean_step_reward"] - r["mean_step_reward"]
+        summary["ours_evaluates_at_least_as_well"] = bool(o["mean_step_reward"] >= r["mean_step_reward"])
     summary["not_like_for_like"] = mismatches(cfg.ppo)
     summary["hyperparameters"] = {"ppo": {k: v for k, v in to_dict(cfg.ppo).items() if k not in ("model",)},
                                   "model": to_dict(cfg.ppo)["model"], "rsl_rl": rsl_rl_train_cfg(cfg.ppo)}

@@ -65,7 +65,7 @@ def test_compare_script_end_to_end(tmp_path):
     assert spec is not None
     out = tmp_path / "cmp"
     cmd = [sys.executable, str(SCRIPT), "--toy", "--env-steps", "1500", "--num-envs", "16", "--device", "cpu",
-           "--out", str(out), "ppo.num_steps_per_env=16", "ppo.model.actor_hidden_dims=[64,64]",
+           "--out", str(out), "--eval-steps", "40", "ppo.num_steps_per_env=16", "ppo.model.actor_hidden_dims=[64,64]",
            "ppo.model.critic_hidden_dims=[64,64]"]
     res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
@@ -81,6 +81,13 @@ def test_compare_script_end_to_end(tmp_path):
         assert len(rows) == 1 + 6
     for key in ("ratio_final_return_ours_over_rsl_rl", "ratio_steps_per_s_ours_over_rsl_rl"):
         assert summary[key] is not None and math.isfinite(summary[key])
+    # the final evaluation: both policies on one fresh env (toy: 32-step episodes, so 40 steps end one per robot)
+    for name in ("ours", "rsl_rl"):
+        ev = summary["eval"][name]
+        assert ev["steps"] == 40 and ev["episodes"] >= 16 and math.isfinite(ev["mean_step_reward"])
+        assert ev == json.loads((out / name / "eval.json").read_text())
+    assert math.isfinite(summary["ratio_eval_step_reward_ours_over_rsl_rl"])
+    assert "terrain_level" in (out / "ours" / "curve.csv").read_text().splitlines()[0]
     assert summary["hyperparameters"]["rsl_rl"]["actor"]["hidden_dims"] == [64, 64]
     assert summary["not_like_for_like"] == []
     # the printed JSON is the summary (less the hyperparameters)
@@ -89,4 +96,6 @@ def test_compare_script_end_to_end(tmp_path):
     # a second comparison into the same --out starts our scratch run afresh (its curve must not hold both runs)
     res = subprocess.run(cmd + ["--learners", "ours"], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    assert json.loads((out / "summary.json").read_text())["ours"]["iterations"] == 6
+    again = json.loads((out / "summary.json").read_text())
+    assert again["ours"]["iterations"] == 6
+    assert set(again["eval"]) == {"ours", "rsl_rl"}  # rsl_rl's evaluation is read back with its curve
