@@ -410,15 +410,16 @@ def main(argv: list[str] | None = None) -> dict:
         t0 = time.perf_counter()
         eval_cfg = resolve(args.config, [*overrides, *([] if args.toy else EVAL_OVERRIDES)], args.num_envs,
                            args.device)
-        run = run_ours if name == "ours" else run_rsl_rl
-        rows, result = (run(fresh_cfg(), iterations, out, args.toy, eval_cfg, args.eval_steps) if name == "ours"
-                        else run(fresh_cfg(), iterations, args.toy, eval_cfg, args.eval_steps))
+        rows, result = (run_ours(fresh_cfg(), iterations, out, args.toy, eval_cfg, args.eval_steps) if name == "ours"
+                        else run_rsl_rl(fresh_cfg(), iterations, args.toy, eval_cfg, args.eval_steps))
         wall[name] = time.perf_counter() - t0
         write_curve(rows, out / name / "curve.csv")
         curves[name] = rows
         if result is not None:
             evals[name] = result
             write_bytes_atomic(out / name / "eval.json", json.dumps(_jsonable(result), indent=2).encode())
+        else:  # an evaluation of an earlier run of this learner is not this run's
+            (out / name / "eval.json").unlink(missing_ok=True)
     for name in LEARNERS:
         if name not in curves and (out / name / "curve.csv").is_file():
             curves[name] = read_curve(out / name / "curve.csv")
