@@ -4,8 +4,10 @@
 # rsl_rl side (same config, robots and env-steps as when DIR was made: COMPARE_STEPS, COMPARE_ENVS). COMPARE_ARGS:
 # more overrides for ours. Everything comes back as $OUT/ours_vs_stored.tar (seed<S>/{ours/curve.csv,summary.json,
 # compare_rsl_rl.png}).
-#   COMPARE_ARGS="ppo.model.obs_norm_eps_on=std" bash experiments/gpu/ours_vs_stored.sh \
-#     0:experiments/results/compare_rsl_rl_h100_4096 1:experiments/results/compare_rsl_rl_h100_4096_clip_per_network_seed1
+# (only ours gets the final evaluation then: the stored runs predate it)
+#   bash experiments/gpu/ours_vs_stored.sh 0:experiments/results/compare_rsl_rl_h100_4096 \
+#     1:experiments/results/compare_rsl_rl_h100_4096_clip_per_network_seed1
+#   COMPARE_ARGS="ppo.shuffle_each_epoch=true" bash experiments/gpu/ours_vs_stored.sh 2:...   (one setting back)
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 G=$([ -f ~/graph_ok ] && echo true || echo false)
