@@ -161,8 +161,8 @@ def _free(*objs) -> None:
 
 
 def _terrain_level(env) -> float:
-    level = getattr(env, "terrain_level", None)
-    return float(level.float().mean()) if level is not None else float("nan")
+    """The env's own mean curriculum row (its ``extras``, as our trainer logs it as ``env/terrain_level``)."""
+    return _num((getattr(env, "extras", None) or {}).get("terrain_level"))
 
 
 @torch.no_grad()
@@ -187,9 +187,9 @@ def evaluate(cfg: TrainConfig, act, steps: int, toy: bool) -> dict:
     for _ in range(steps):
         obs, _, dones, extras = vec.step(act(obs))
         d = dones.bool()
-        err = ((env.base_lin_vel[:, :2] - env.commands[:, :2]).norm(dim=1).mean() if not toy
-               else torch.zeros((), device=vec.device))
-        ended += torch.stack([d.sum().float(), (d & ~extras["time_outs"].bool()).sum().float(), err])
+        ended[:2] += torch.stack([d.sum(), (d & ~extras["time_outs"].bool()).sum()])
+        if not toy:
+            ended[2] += (env.base_lin_vel[:, :2] - env.commands[:, :2]).norm(dim=1).mean()
     st = vec.pop_stats()
     n_end, n_term, err_sum = ended.tolist()
     _free(vec)
