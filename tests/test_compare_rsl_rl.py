@@ -75,10 +75,12 @@ def test_compare_script_end_to_end(tmp_path):
     for name in ("ours", "rsl_rl"):
         s = summary[name]
         assert s["iterations"] == 6 and s["env_steps"] == 6 * 16 * 16
-        for key in ("final_mean_return", "final_mean_step_reward", "mean_steps_per_s", "train_time_s"):
+        for key in ("final_mean_return", "final_mean_step_reward", "final_action_std", "mean_steps_per_s",
+                    "train_time_s"):
             assert s[key] is not None and math.isfinite(s[key]), (name, key, s[key])
         rows = (out / name / "curve.csv").read_text().strip().splitlines()
         assert len(rows) == 1 + 6
+        assert 0.5 < s["final_action_std"] < 2.0  # both start at init_noise_std 1.0: each curve logs its noise
     for key in ("ratio_final_return_ours_over_rsl_rl", "ratio_steps_per_s_ours_over_rsl_rl"):
         assert summary[key] is not None and math.isfinite(summary[key])
     # the final evaluation: both policies on one fresh env (toy: 32-step episodes, so 40 steps end one per robot)
