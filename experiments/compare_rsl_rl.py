@@ -64,7 +64,8 @@ from quadwarp.learn.train import TrainConfig, resolve  # noqa: E402
 
 LEARNERS = ("ours", "rsl_rl")
 CURVE_COLUMNS = ["iteration", "env_steps", "mean_return", "mean_episode_length", "mean_step_reward", "episodes",
-                 "iteration_s", "wall_s", "steps_per_s", "terrain_level", "action_std"]
+                 "iteration_s", "wall_s", "steps_per_s", "terrain_level", "action_std",
+                 "learning_rate"]
 EVAL_OVERRIDES = ["env.curriculum.enabled=false", "env.curriculum.max_init_level=1000", "env.domain_rand.enabled=false"]
 """The final evaluation's env (Newton env): every curriculum row equally, no curriculum moves, no randomization."""
 
@@ -225,7 +226,8 @@ def run_ours(cfg: TrainConfig, iterations: int, out: Path, toy: bool, eval_cfg: 
                      "mean_return": _num(r["mean_return"]), "mean_episode_length": _num(r["mean_episode_length"]),
                      "mean_step_reward": _num(r["mean_step_reward"]), "episodes": int(float(r["episodes"])),
                      "iteration_s": it_s, "wall_s": wall, "steps_per_s": steps / max(it_s, 1e-9),
-                     "terrain_level": _num(r.get("env/terrain_level")), "action_std": _num(r.get("action_std"))})
+                     "terrain_level": _num(r.get("env/terrain_level")), "action_std": _num(r.get("action_std")),
+                     "learning_rate": _num(r.get("learning_rate"))})
     _free(env)
     result = None
     if eval_steps > 0:
@@ -254,7 +256,7 @@ def run_rsl_rl(cfg: TrainConfig, iterations: int, toy: bool, eval_cfg: TrainConf
     every = max(1, iterations // 20)
     original_log = runner.logger.log
 
-    def log(it, start_it, total_it, collect_time, learn_time, action_std, **kwargs):
+    def log(it, start_it, total_it, collect_time, learn_time, action_std, learning_rate, **kwargs):
         st = vec.pop_stats()
         it_s = collect_time + learn_time
         total[0] += st["env_steps"]
@@ -263,13 +265,14 @@ def run_rsl_rl(cfg: TrainConfig, iterations: int, toy: bool, eval_cfg: TrainConf
                      "mean_episode_length": st["mean_episode_length"], "mean_step_reward": st["mean_step_reward"],
                      "episodes": st["episodes"], "iteration_s": it_s, "wall_s": total[1],
                      "steps_per_s": st["env_steps"] / max(it_s, 1e-9), "terrain_level": _terrain_level(env),
-                     "action_std": float(action_std.mean())})
+                     "action_std": float(action_std.mean()), "learning_rate": float(learning_rate)})
         if len(rows) % every == 0 or len(rows) == iterations:
             r = rows[-1]
             print(f"[rsl_rl] it {r['iteration']}/{iterations} steps {r['env_steps']} return {r['mean_return']:.4g} "
                   f"step reward {r['mean_step_reward']:.4g} {r['steps_per_s']:.0f} steps/s", flush=True)
         return original_log(it=it, start_it=start_it, total_it=total_it, collect_time=collect_time,
-                            learn_time=learn_time, action_std=action_std, **kwargs)
+                            learn_time=learn_time, action_std=action_std, learning_rate=learning_rate,
+                            **kwargs)
 
     runner.logger.log = log
     runner.learn(iterations)
