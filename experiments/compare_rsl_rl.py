@@ -336,19 +336,21 @@ def plot(curves: dict[str, list[dict]], path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    levels = any(math.isfinite(r.get("terrain_level", float("nan"))) for rows in curves.values() for r in rows)
-    fig, axes = plt.subplots(1, 4 if levels else 3, figsize=(21 if levels else 16, 4.5))
+    def has(key: str) -> bool:
+        return any(math.isfinite(r.get(key, float("nan"))) for rows in curves.values() for r in rows)
+
+    # (x key, y key, x label, y label) per panel; the curriculum row and the action std where the curves have them
+    panels = [("env_steps", "mean_return", "env steps", "mean episode return"),
+              ("wall_s", "mean_return", "wall-clock s (rollout + update)", "mean episode return"),
+              ("env_steps", "steps_per_s", "env steps", "env steps / s")]
+    panels += [("env_steps", k, "env steps", label) for k, label in
+               (("terrain_level", "mean curriculum row"), ("action_std", "mean action std")) if has(k)]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.3 * len(panels), 4.5))
     style = {"ours": dict(color="tab:blue", label="ours (quadwarp PPOTrainer)"),
              "rsl_rl": dict(color="tab:orange", label="rsl_rl OnPolicyRunner")}
-    for name, rows in curves.items():
-        x = [r["env_steps"] for r in rows]
-        axes[0].plot(x, [r["mean_return"] for r in rows], **style[name])
-        axes[1].plot([r["wall_s"] for r in rows], [r["mean_return"] for r in rows], **style[name])
-        axes[2].plot(x, [r["steps_per_s"] for r in rows], **style[name])
-        if levels:
-            axes[3].plot(x, [r.get("terrain_level", float("nan")) for r in rows], **style[name])
-    for ax, xl, yl in zip(axes, ["env steps", "wall-clock s (rollout + update)", "env steps", "env steps"],
-                          ["mean episode return", "mean episode return", "env steps / s", "mean curriculum row"]):
+    for ax, (xk, yk, xl, yl) in zip(axes, panels):
+        for name, rows in curves.items():
+            ax.plot([r[xk] for r in rows], [r.get(yk, float("nan")) for r in rows], **style[name])
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.grid(alpha=0.3)
