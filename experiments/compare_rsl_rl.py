@@ -265,7 +265,7 @@ def run_rsl_rl(cfg: TrainConfig, iterations: int, toy: bool, eval_cfg: TrainConf
                      "mean_episode_length": st["mean_episode_length"], "mean_step_reward": st["mean_step_reward"],
                      "episodes": st["episodes"], "iteration_s": it_s, "wall_s": total[1],
                      "steps_per_s": st["env_steps"] / max(it_s, 1e-9), "terrain_level": _terrain_level(env),
-                     "action_std": float(action_std.mean()), "learning_rate": float(learning_rate)})
+                     "action_std": float(action_std.detach().mean()), "learning_rate": float(learning_rate)})
         if len(rows) % every == 0 or len(rows) == iterations:
             r = rows[-1]
             print(f"[rsl_rl] it {r['iteration']}/{iterations} steps {r['env_steps']} return {r['mean_return']:.4g} "
