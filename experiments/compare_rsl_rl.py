@@ -24,7 +24,8 @@ Fairness choices:
 * Minibatches: rsl_rl splits the rollout into minibatches once per update and reuses the split every epoch, ours by
   default draws a new one each epoch, so ours runs with ``ppo.shuffle_each_epoch=false`` here.
 * Curves are computed identically for both: per iteration, the mean return / length of the episodes that end
-  in it and the mean per-step reward (our trainer's bookkeeping; the adapter repeats it for rsl_rl).
+  in it and the mean per-step reward (our trainer's bookkeeping; the adapter repeats it for rsl_rl), and each
+  learner's own mean action std and learning rate at the end of the update.
 * Timing: per iteration, rollout + update (ours: ``collection_s + learn_s``, rsl_rl: ``collect_time +
   learn_time``); both end on a host sync. Throughput ("mean_steps_per_s") is env-steps / time over all
   iterations but the first (which compiles kernels / captures CUDA graphs). No logging inside the timed part:
@@ -64,8 +65,7 @@ from quadwarp.learn.train import TrainConfig, resolve  # noqa: E402
 
 LEARNERS = ("ours", "rsl_rl")
 CURVE_COLUMNS = ["iteration", "env_steps", "mean_return", "mean_episode_length", "mean_step_reward", "episodes",
-                 "iteration_s", "wall_s", "steps_per_s", "terrain_level", "action_std",
-                 "learning_rate"]
+                 "iteration_s", "wall_s", "steps_per_s", "terrain_level", "action_std", "learning_rate"]
 EVAL_OVERRIDES = ["env.curriculum.enabled=false", "env.curriculum.max_init_level=1000", "env.domain_rand.enabled=false"]
 """The final evaluation's env (Newton env): every curriculum row equally, no curriculum moves, no randomization."""
 

@@ -89,7 +89,9 @@ def test_compare_script_end_to_end(tmp_path):
         assert ev["steps"] == 40 and ev["episodes"] >= 16 and math.isfinite(ev["mean_step_reward"])
         assert ev == json.loads((out / name / "eval.json").read_text())
     assert math.isfinite(summary["ratio_eval_step_reward_ours_over_rsl_rl"])
-    assert "terrain_level" in (out / "ours" / "curve.csv").read_text().splitlines()[0]
+    for name in ("ours", "rsl_rl"):
+        header = (out / name / "curve.csv").read_text().splitlines()[0].split(",")
+        assert {"terrain_level", "action_std", "learning_rate"} <= set(header)
     assert summary["hyperparameters"]["rsl_rl"]["actor"]["hidden_dims"] == [64, 64]
     assert summary["not_like_for_like"] == []
     # the printed JSON is the summary (less the hyperparameters)
