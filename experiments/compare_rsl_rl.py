@@ -415,8 +415,8 @@ def main(argv: list[str] | None = None) -> dict:
         args.eval_steps = 0
     for name in run_now:
         t0 = time.perf_counter()
-        eval_cfg = resolve(args.config, [*overrides, *([] if args.toy else EVAL_OVERRIDES)], args.num_envs,
-                           args.device)
+        eval_cfg = (resolve(args.config, [*overrides, *([] if args.toy else EVAL_OVERRIDES)], args.num_envs,
+                            args.device) if args.eval_steps > 0 else None)
         rows, result = (run_ours(fresh_cfg(), iterations, out, args.toy, eval_cfg, args.eval_steps) if name == "ours"
                         else run_rsl_rl(fresh_cfg(), iterations, args.toy, eval_cfg, args.eval_steps))
         wall[name] = time.perf_counter() - t0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import importlib.util
 import json
 import math
@@ -92,6 +93,10 @@ def test_compare_script_end_to_end(tmp_path):
     for name in ("ours", "rsl_rl"):
         header = (out / name / "curve.csv").read_text().splitlines()[0].split(",")
         assert {"terrain_level", "action_std", "learning_rate"} <= set(header)
+        # each learner's KL-adaptive rate, within the bounds both keep it in
+        with (out / name / "curve.csv").open() as f:
+            rates = [float(r["learning_rate"]) for r in csv.DictReader(f)]
+        assert len(rates) == 6 and all(1e-5 <= lr <= 1e-2 for lr in rates), rates
     assert summary["hyperparameters"]["rsl_rl"]["actor"]["hidden_dims"] == [64, 64]
     assert summary["not_like_for_like"] == []
     # the printed JSON is the summary (less the hyperparameters)
