@@ -105,6 +105,9 @@ class PPOConfig:
     Adam, KL-adaptive learning rate) from one CUDA graph, captured at the first update. It computes the same as the
     eager update. If the warm-up before capturing finds a host sync, training goes on eagerly with a notice; if the
     capture itself fails, training stops with an error that says to set this false."""
+    fused_adam: bool = True
+    """On CUDA: fused Adam reading the learning rate as a device tensor (the CUDA-graph update needs both). False:
+    torch's default Adam with a float learning rate, as rsl_rl, updating eagerly (``cuda_graph`` is then ignored)."""
     tf32: bool = True
     """On CUDA: TF32 matmuls and convolutions (Ampere and later; ~1e-3 relative precision, several times faster) and
     cuDNN autotuning for the fixed minibatch shapes. Process-wide settings."""
@@ -211,7 +214,7 @@ class PPOTrainer:
         """The optimizer's learning rate, on the device: the KL-adaptive rule updates it without host syncs."""
         # CUDA: fused Adam reads the tensor learning rate on the device; the CPU takes it as a float (a tensor lr
         # makes CPU Adam many times slower)
-        self._lr_on_device = self.device.type == "cuda"
+        self._lr_on_device = self.device.type == "cuda" and cfg.fused_adam
         self._graphed = self._lr_on_device and cfg.cuda_graph and self.world_size == 1
         """Whether updates replay a CUDA graph (until the warm-up of a capture finds a host sync)."""
         self._graph: UpdateGraph | None = None
