@@ -108,3 +108,104 @@ def test_compare_script_end_to_end(tmp_path):
     again = json.loads((out / "summary.json").read_text())
     assert again["ours"]["iterations"] == 6
     assert set(again["eval"]) == {"ours", "rsl_rl"}  # rsl_rl's evaluation is read back with its curve
+
+
+def _copy_into_rsl_rl(trainer, alg) -> None:
+    """Our networks' weights, log std and normalizer statistics into rsl_rl's actor and critic (MLPModel)."""
+    sd = trainer.model.state_dict()
+    with torch.no_grad():
+        for net, pre in ((alg.actor, "actor.module.0.module."), (alg.critic, "critic.module.")):
+            linears = [i for i, layer in enumerate(net.mlp) if isinstance(layer, torch.nn.Linear)]
+            for i in linears:
+                net.mlp[i].weight.copy_(sd[pre + f"mlp.{i}.weight"])
+                net.mlp[i].bias.copy_(sd[pre + f"mlp.{i}.bias"])
+            nz = net.obs_normalizer
+            nz._mean.copy_(sd[pre + "encoder.normalizer.mean"].reshape(1, -1))
+            nz._var.copy_(sd[pre + "encoder.normalizer.var"].reshape(1, -1))
+            nz._std.copy_(nz._var.sqrt())
+            nz.count.copy_(sd[pre + "encoder.normalizer.count"])
+        alg.actor.distribution.log_std_param.copy_(sd["actor.module.0.module.log_std"])
+
+
+def _fill_rsl_rl_storage(alg, batch) -> None:
+    """Our rollout ([N, T]) into rsl_rl's storage through its own process_env_step (values, log-probs and the
+    action distribution from rsl_rl's networks), and its returns and advantages."""
+    from tensordict import TensorDict
+
+    n, t_len = batch.shape
+    for t in range(t_len):
+        obs = TensorDict(policy=batch["policy"][:, t], critic=batch["critic"][:, t], batch_size=[n])
+        tr = alg.transition
+        with torch.no_grad():
+            tr.values = alg.critic(obs)
+            alg.actor(obs, stochastic_output=True)
+            tr.actions = batch["action"][:, t].clone()
+            tr.actions_log_prob = alg.actor.get_output_log_prob(tr.actions)
+            tr.distribution_params = tuple(p.detach() for p in alg.actor.output_distribution_params)
+        tr.observations, tr.hidden_states = obs, (None, None)
+        alg.process_env_step(obs, batch["next", "reward"][:, t].reshape(-1),
+                             batch["next", "done"][:, t].reshape(-1).float(),
+                             {"time_outs": batch["next", "truncated"][:, t].reshape(-1).float()})
+    last = TensorDict(policy=batch["next", "policy"][:, -1], critic=batch["next", "critic"][:, -1], batch_size=[n])
+    alg.compute_returns(last)
+
+
+def test_one_update_equals_rsl_rl_5(tmp_path, monkeypatch):
+    """Our PPO update and rsl_rl 5.x's, from the same weights and normalizers on the same rollout with the same
+    minibatch split, end at the same weights and learning rate (5 epochs x 4 minibatches; the KL-adaptive rate moves
+    on every one). This caught a KL that read ~1e-5 per action dim for an unchanged policy (rsl_rl 1.x's formula):
+    it raised our learning rate 1.5x at the first minibatch of every update, where rsl_rl 5.x leaves it."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    from quadwarp.learn.models import ModelConfig
+    from quadwarp.learn.ppo import PPOConfig, PPOTrainer
+
+    compare = _load_script()
+    torch.manual_seed(0)
+    n, t_len = 64, 8
+    model = ModelConfig(actor_hidden_dims=[32, 32], critic_hidden_dims=[32, 32], obs_clip=0.0, obs_norm_eps_on="std",
+                        use_map=False)
+    cfg = PPOConfig(run_root=str(tmp_path / "runs"), tensorboard=False, log_interval=1000, model=model,
+                    shuffle_each_epoch=False, clip_grad_per_network=True, num_steps_per_env=t_len,
+                    num_mini_batches=4, num_learning_epochs=5)
+    assert compare.mismatches(cfg) == []
+    ours = PPOTrainer(ToyLocomotionEnv(num_envs=n, max_steps=1000), cfg)  # no time-outs in the rollout (see below)
+    first, _ = ours.collect()
+    ours.model.update_normalizers(first)  # normalizers with statistics
+    batch, _ = ours.collect()
+    assert batch["next", "terminated"].any() and not batch["next", "truncated"].any()
+    runner = OnPolicyRunner(RslRlVecEnv(ToyLocomotionEnv(num_envs=n, max_steps=1000)),
+                            compare.rsl_rl_train_cfg(cfg), log_dir=None, device="cpu")
+    alg = runner.alg
+    _copy_into_rsl_rl(ours, alg)
+    _fill_rsl_rl_storage(alg, batch)
+    assert torch.allclose(alg.storage.actions_log_prob.squeeze(-1).T, batch["action_log_prob"], atol=1e-5)
+
+    # one permutation each, of the same samples: ours flattens [N, T] (k = n T + t), rsl_rl [T, N] (j = t N + n)
+    perm = torch.randperm(n * t_len, generator=torch.Generator().manual_seed(1))
+    perm_rsl = (perm % t_len) * n + perm // t_len
+    real_randperm = torch.randperm
+    for which, update in ((perm, lambda: ours.update(batch)), (perm_rsl, alg.update)):
+        monkeypatch.setattr(torch, "randperm", lambda size, *a, _p=which, **k: _p.clone())
+        update()
+        monkeypatch.setattr(torch, "randperm", real_randperm)
+
+    # the same advantages (time-outs aside: rsl_rl bootstraps them with V(s_t), ours with V of the final state)
+    torch.testing.assert_close(batch["advantage"].reshape(n, t_len), alg.storage.advantages.squeeze(-1).T,
+                               atol=1e-5, rtol=0)
+    sd = ours.model.state_dict()
+    for net, pre in ((alg.actor, "actor.module.0.module."), (alg.critic, "critic.module.")):
+        for name, p in net.mlp.named_parameters():
+            torch.testing.assert_close(p.detach(), sd[pre + "mlp." + name], atol=1e-6, rtol=0, msg=pre + name)
+    torch.testing.assert_close(alg.actor.distribution.log_std_param.detach(), sd["actor.module.0.module.log_std"],
+                               atol=1e-6, rtol=0)
+    assert ours.learning_rate == pytest.approx(alg.learning_rate, rel=1e-5)
+    assert ours.learning_rate != cfg.learning_rate  # the rate did move
+
+
+def _load_script():
+    spec = importlib.util.spec_from_file_location("compare_rsl_rl", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -160,9 +160,12 @@ def gaussian_entropy(log_std: torch.Tensor) -> torch.Tensor:
 
 
 def gaussian_kl(old_loc, old_scale, loc, scale) -> torch.Tensor:
-    """KL(old || new) of diagonal Gaussians, summed over the action dims. Shape: (B,)."""
-    return torch.sum(torch.log(scale / old_scale + 1e-5)
-                     + (old_scale ** 2 + (old_loc - loc) ** 2) / (2.0 * scale ** 2) - 0.5, dim=-1)
+    """KL(old || new) of diagonal Gaussians, summed over the action dims, exactly (as torch.distributions and
+    rsl_rl 5.x; rsl_rl 1.x's ``log(scale / old_scale + 1e-5)`` adds ~1e-5 per dim, so the KL of an unchanged policy
+    reads > 0 and the adaptive rule raised the learning rate 1.5x at every update's first minibatch). Shape: (B,)."""
+    var_ratio = (old_scale / scale) ** 2
+    t1 = ((old_loc - loc) / scale) ** 2
+    return torch.sum(0.5 * (var_ratio + t1 - 1.0 - torch.log(var_ratio)), dim=-1)
 
 
 class PPOTrainer:
