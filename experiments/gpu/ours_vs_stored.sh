@@ -3,7 +3,7 @@
 # argument, `compare_rsl_rl.py --learners ours` with ppo.seed=env.seed=SEED and DIR's rsl_rl_curve.csv as the
 # rsl_rl side (same config, robots and env-steps as when DIR was made: COMPARE_STEPS, COMPARE_ENVS). COMPARE_ARGS:
 # more overrides for ours. Everything comes back as $OUT/ours_vs_stored$TAG.tar (seed<S>$TAG/{ours/curve.csv,
-# summary.json,compare_rsl_rl.png}); TAG (default empty) keeps runs side by side apart.
+# summary.json,compare_rsl_rl.png}, no checkpoints); TAG (default empty) keeps runs side by side apart.
 # DIR's rsl_rl_eval.json, where it has one, is rsl_rl's final evaluation (the summary then compares both; runs made
 # before the evaluation existed have none, and only ours is evaluated).
 #   bash experiments/gpu/ours_vs_stored.sh 0:experiments/results/compare_rsl_rl_h100_4096 \
@@ -24,4 +24,5 @@ for SD in "$@"; do
     --learners ours env.cuda_graph=$G ppo.cuda_graph=$PG ppo.seed=$S env.seed=$S ${COMPARE_ARGS:-} 2>&1 \
     | grep -v "^Module\|took .* ms" | tail -6 | sed "s/^/[seed$S${TAG:-}] /"
 done
-tar -C ~/ovs -cf "$OUT/ours_vs_stored${TAG:-}.tar" .
+# curves, summaries, evaluations, plots and configs only: with the run's checkpoints the tar passes $OUT's 16 MiB
+(cd ~/ovs && find . -name "*.csv" -o -name "*.json" -o -name "*.png" -o -name "*.yaml" | tar -cf "$OUT/ours_vs_stored${TAG:-}.tar" -T -)
