@@ -171,7 +171,9 @@ def test_one_update_equals_rsl_rl_5(tmp_path, monkeypatch):
     assert compare.mismatches(cfg) == []
     ours = PPOTrainer(ToyLocomotionEnv(num_envs=n, max_steps=1000), cfg)  # no time-outs in the rollout (see below)
     first, _ = ours.collect()
+    ours.model.train()  # (a normalizer in eval mode takes nothing in)
     ours.model.update_normalizers(first)  # normalizers with statistics
+    assert float(ours.model.policy_net.encoder.normalizer.count) == n * t_len
     batch, _ = ours.collect()
     assert batch["next", "terminated"].any() and not batch["next", "truncated"].any()
     runner = OnPolicyRunner(RslRlVecEnv(ToyLocomotionEnv(num_envs=n, max_steps=1000)),
@@ -199,6 +201,12 @@ def test_one_update_equals_rsl_rl_5(tmp_path, monkeypatch):
             torch.testing.assert_close(p.detach(), sd[pre + "mlp." + name], atol=1e-6, rtol=0, msg=pre + name)
     torch.testing.assert_close(alg.actor.distribution.log_std_param.detach(), sd["actor.module.0.module.log_std"],
                                atol=1e-6, rtol=0)
+    for net, pre in ((alg.actor, "actor.module.0.module."), (alg.critic, "critic.module.")):  # both took the rollout in
+        nz = net.obs_normalizer
+        assert float(nz.count) == float(sd[pre + "encoder.normalizer.count"]) == 2 * n * t_len
+        for mine, theirs in (("mean", nz._mean), ("var", nz._var)):
+            torch.testing.assert_close(theirs.reshape(-1).double(), sd[pre + "encoder.normalizer." + mine].double(),
+                                       atol=1e-5, rtol=1e-5, msg=pre + mine)
     assert ours.learning_rate == pytest.approx(alg.learning_rate, rel=1e-5)
     assert ours.learning_rate != cfg.learning_rate  # the rate did move
 
