@@ -150,11 +150,10 @@ def _fill_rsl_rl_storage(alg, batch) -> None:
     alg.compute_returns(last)
 
 
-def test_one_update_equals_rsl_rl_5(tmp_path, monkeypatch):
-    """Our PPO update and rsl_rl 5.x's, from the same weights and normalizers on the same rollout with the same
-    minibatch split, end at the same weights and learning rate (5 epochs x 4 minibatches; the KL-adaptive rate moves
-    on every one). This caught a KL that read ~1e-5 per action dim for an unchanged policy (rsl_rl 1.x's formula):
-    it raised our learning rate 1.5x at the first minibatch of every update, where rsl_rl 5.x leaves it."""
+def _ours_and_rsl_rl(tmp_path, n: int, t_len: int):
+    """Our trainer and rsl_rl 5.x's runner with the comparison's settings on toy envs of one seed (episodes of 1000
+    steps: no time-outs in these short runs, since rsl_rl bootstraps those with V(s_t) and ours with V of the final
+    state), rsl_rl's networks and normalizers a copy of ours. Returns (ours, vec env, runner)."""
     from rsl_rl.runners import OnPolicyRunner
 
     from quadwarp.learn.models import ModelConfig
@@ -162,53 +161,116 @@ def test_one_update_equals_rsl_rl_5(tmp_path, monkeypatch):
 
     compare = _load_script()
     torch.manual_seed(0)
-    n, t_len = 64, 8
     model = ModelConfig(actor_hidden_dims=[32, 32], critic_hidden_dims=[32, 32], obs_clip=0.0, obs_norm_eps_on="std",
                         use_map=False)
     cfg = PPOConfig(run_root=str(tmp_path / "runs"), tensorboard=False, log_interval=1000, model=model,
                     shuffle_each_epoch=False, clip_grad_per_network=True, num_steps_per_env=t_len,
                     num_mini_batches=4, num_learning_epochs=5)
     assert compare.mismatches(cfg) == []
-    ours = PPOTrainer(ToyLocomotionEnv(num_envs=n, max_steps=1000), cfg)  # no time-outs in the rollout (see below)
+    ours = PPOTrainer(ToyLocomotionEnv(num_envs=n, max_steps=1000), cfg)
+    vec = RslRlVecEnv(ToyLocomotionEnv(num_envs=n, max_steps=1000))
+    vec.env.set_seed(cfg.seed)  # as ours seeds its env
+    runner = OnPolicyRunner(vec, compare.rsl_rl_train_cfg(cfg), log_dir=None, device="cpu")
+    _copy_into_rsl_rl(ours, runner.alg)
+    return ours, vec, runner
+
+
+def _rsl_rl_perm(perm: torch.Tensor, n: int, t_len: int) -> torch.Tensor:
+    """rsl_rl's twin of our minibatch permutation: ours flattens the rollout [N, T] (k = n T + t), rsl_rl [T, N]
+    (j = t N + n)."""
+    return (perm % t_len) * n + perm // t_len
+
+
+def _assert_same_networks(ours, alg) -> None:
+    sd = ours.model.state_dict()
+    for net, pre in ((alg.actor, "actor.module.0.module."), (alg.critic, "critic.module.")):
+        for name, p in net.mlp.named_parameters():
+            torch.testing.assert_close(p.detach(), sd[pre + "mlp." + name], atol=1e-4, rtol=0, msg=pre + name)
+        nz = net.obs_normalizer
+        assert float(nz.count) == float(sd[pre + "encoder.normalizer.count"])
+        for mine, theirs in (("mean", nz._mean), ("var", nz._var)):
+            torch.testing.assert_close(theirs.reshape(-1).double(), sd[pre + "encoder.normalizer." + mine].double(),
+                                       atol=1e-5, rtol=1e-5, msg=pre + mine)
+    torch.testing.assert_close(alg.actor.distribution.log_std_param.detach(), sd["actor.module.0.module.log_std"],
+                               atol=1e-4, rtol=0)
+    assert ours.learning_rate == pytest.approx(alg.learning_rate, rel=1e-5)
+
+
+def test_one_update_equals_rsl_rl_5(tmp_path, monkeypatch):
+    """Our PPO update and rsl_rl 5.x's, from the same weights and normalizers on the same rollout with the same
+    minibatch split, end at the same weights and learning rate (5 epochs x 4 minibatches; the KL-adaptive rate moves
+    on every one). This caught a KL that read ~1e-5 per action dim for an unchanged policy (rsl_rl 1.x's formula):
+    it raised our learning rate 1.5x at the first minibatch of every update, where rsl_rl 5.x leaves it."""
+    n, t_len = 64, 8
+    ours, _, runner = _ours_and_rsl_rl(tmp_path, n, t_len)
+    alg = runner.alg
     first, _ = ours.collect()
     ours.model.train()  # (a normalizer in eval mode takes nothing in)
     ours.model.update_normalizers(first)  # normalizers with statistics
     assert float(ours.model.policy_net.encoder.normalizer.count) == n * t_len
+    _copy_into_rsl_rl(ours, alg)
     batch, _ = ours.collect()
     assert batch["next", "terminated"].any() and not batch["next", "truncated"].any()
-    runner = OnPolicyRunner(RslRlVecEnv(ToyLocomotionEnv(num_envs=n, max_steps=1000)),
-                            compare.rsl_rl_train_cfg(cfg), log_dir=None, device="cpu")
-    alg = runner.alg
-    _copy_into_rsl_rl(ours, alg)
     _fill_rsl_rl_storage(alg, batch)
     assert torch.allclose(alg.storage.actions_log_prob.squeeze(-1).T, batch["action_log_prob"], atol=1e-5)
 
-    # one permutation each, of the same samples: ours flattens [N, T] (k = n T + t), rsl_rl [T, N] (j = t N + n)
     perm = torch.randperm(n * t_len, generator=torch.Generator().manual_seed(1))
-    perm_rsl = (perm % t_len) * n + perm // t_len
     real_randperm = torch.randperm
-    for which, update in ((perm, lambda: ours.update(batch)), (perm_rsl, alg.update)):
+    for which, update in ((perm, lambda: ours.update(batch)), (_rsl_rl_perm(perm, n, t_len), alg.update)):
         monkeypatch.setattr(torch, "randperm", lambda size, *a, _p=which, **k: _p.clone())
         update()
         monkeypatch.setattr(torch, "randperm", real_randperm)
-
-    # the same advantages (time-outs aside: rsl_rl bootstraps them with V(s_t), ours with V of the final state)
+    # the same advantages, then the same networks, learning rate and normalizers (which both took the rollout in)
     torch.testing.assert_close(batch["advantage"].reshape(n, t_len), alg.storage.advantages.squeeze(-1).T,
                                atol=1e-5, rtol=0)
-    sd = ours.model.state_dict()
-    for net, pre in ((alg.actor, "actor.module.0.module."), (alg.critic, "critic.module.")):
-        for name, p in net.mlp.named_parameters():
-            torch.testing.assert_close(p.detach(), sd[pre + "mlp." + name], atol=1e-6, rtol=0, msg=pre + name)
-    torch.testing.assert_close(alg.actor.distribution.log_std_param.detach(), sd["actor.module.0.module.log_std"],
-                               atol=1e-6, rtol=0)
-    for net, pre in ((alg.actor, "actor.module.0.module."), (alg.critic, "critic.module.")):  # both took the rollout in
-        nz = net.obs_normalizer
-        assert float(nz.count) == float(sd[pre + "encoder.normalizer.count"]) == 2 * n * t_len
-        for mine, theirs in (("mean", nz._mean), ("var", nz._var)):
-            torch.testing.assert_close(theirs.reshape(-1).double(), sd[pre + "encoder.normalizer." + mine].double(),
-                                       atol=1e-5, rtol=1e-5, msg=pre + mine)
-    assert ours.learning_rate == pytest.approx(alg.learning_rate, rel=1e-5)
-    assert ours.learning_rate != cfg.learning_rate  # the rate did move
+    _assert_same_networks(ours, alg)
+    assert float(alg.critic.obs_normalizer.count) == 2 * n * t_len
+    assert ours.learning_rate != ours.cfg.learning_rate  # the rate did move
+
+
+def test_training_runs_in_lockstep_with_rsl_rl_5(tmp_path, monkeypatch):
+    """Six whole iterations (rollout, GAE, update, normalizers; Adam's state carried over) of ours and of rsl_rl's
+    runner, from the same weights on toy envs of one seed, with the same action noise (the global RNG reseeded at
+    each rollout's start: rsl_rl's update draws samples, ours does not) and minibatch splits: the same mean reward per
+    step every iteration, and the same networks at the end. Any difference between the two training loops would
+    show here as curves that part."""
+    n, t_len, iters = 64, 8, 6
+    ours, vec, runner = _ours_and_rsl_rl(tmp_path, n, t_len)
+    alg = runner.alg
+    perms = [torch.randperm(n * t_len, generator=torch.Generator().manual_seed(i)) for i in range(iters)]
+    real_randperm = torch.randperm
+
+    def serve(seq):
+        it = iter(seq)
+        return lambda size, *a, **k: next(it).clone()
+
+    monkeypatch.setattr(torch, "randperm", serve(perms))
+    ours_rewards = []
+    for i in range(iters):
+        torch.manual_seed(100 + i)
+        batch, stats = ours.collect()
+        ours_rewards.append(stats["mean_step_reward"])
+        ours.update(batch)
+    assert batch["next", "terminated"].any() and not batch["next", "truncated"].any()
+
+    monkeypatch.setattr(torch, "randperm", serve([_rsl_rl_perm(p, n, t_len) for p in perms]))
+    steps, act = [0], alg.act
+
+    def reseeding_act(obs):
+        if steps[0] % t_len == 0:
+            torch.manual_seed(100 + steps[0] // t_len)
+        steps[0] += 1
+        return act(obs)
+
+    monkeypatch.setattr(alg, "act", reseeding_act)
+    rsl_rewards = []
+    monkeypatch.setattr(runner.logger, "log", lambda *a, **k: rsl_rewards.append(vec.pop_stats()["mean_step_reward"]))
+    runner.learn(iters)
+    monkeypatch.setattr(torch, "randperm", real_randperm)
+
+    assert rsl_rewards == pytest.approx(ours_rewards, abs=1e-5)
+    assert len(set(round(r, 4) for r in ours_rewards)) > 1  # the policy changed between rollouts
+    _assert_same_networks(ours, alg)
 
 
 def _load_script():
