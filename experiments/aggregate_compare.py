@@ -130,6 +130,17 @@ def aggregate(dirs: list[Path], allowed: set[str] = frozenset()) -> dict:
             "allowed_to_differ": sorted(_canonical(k) for k in allowed), "settings": flat_settings(summaries[0])}
 
 
+def _finite_or_none(obj):
+    """``obj`` with NaN / inf floats as None (strict JSON: one run has no spread)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite_or_none(v) for v in obj]
+    return obj
+
+
 def plot(result: dict, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -164,7 +175,7 @@ def main(argv: list[str] | None = None) -> dict:
                     help="a settings key (dotted, e.g. ppo.clip_grad_per_network) allowed to differ between runs")
     args = ap.parse_args(argv)
     result = aggregate(args.dirs, set(args.allow_differing))
-    text = json.dumps(result, indent=2)
+    text = json.dumps(_finite_or_none(result), indent=2)
     print(text)
     if args.out:
         write_bytes_atomic(args.out, (text + "\n").encode())

@@ -81,3 +81,11 @@ def test_bad_folders_are_named(tmp_path, agg):
     (bad / "summary.json").write_text(json.dumps({"ours": {}}))
     with pytest.raises(SystemExit, match="rsl_rl"):
         agg.aggregate([bad])
+
+
+def test_one_run_has_no_spread_and_the_json_stays_strict(tmp_path, agg, capsys):
+    d = _write(tmp_path, "only", _summary(0, 9.0, 10.0))
+    agg.main([str(d)])
+    printed = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
+    ret = printed["metrics"]["final_mean_return"]
+    assert ret["ours"]["std"] is None and ret["t"] is None and ret["mean_ratio_ours_over_rsl_rl"] == pytest.approx(0.9)
