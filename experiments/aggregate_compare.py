@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from quadwarp.fileio import atomic_write, write_bytes_atomic  # noqa: E402
+from quadwarp.fileio import atomic_write, finite_or_none, write_bytes_atomic  # noqa: E402
 
 METRICS = {
     "final_mean_return": lambda s, who: s[who]["final_mean_return"],
@@ -130,17 +130,6 @@ def aggregate(dirs: list[Path], allowed: set[str] = frozenset()) -> dict:
             "allowed_to_differ": sorted(_canonical(k) for k in allowed), "settings": flat_settings(summaries[0])}
 
 
-def _finite_or_none(obj):
-    """``obj`` with NaN / inf floats as None (strict JSON: one run has no spread)."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite_or_none(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_finite_or_none(v) for v in obj]
-    return obj
-
-
 def plot(result: dict, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -175,7 +164,7 @@ def main(argv: list[str] | None = None) -> dict:
                     help="a settings key (dotted, e.g. ppo.clip_grad_per_network) allowed to differ between runs")
     args = ap.parse_args(argv)
     result = aggregate(args.dirs, set(args.allow_differing))
-    text = json.dumps(_finite_or_none(result), indent=2)
+    text = json.dumps(finite_or_none(result), indent=2)
     print(text)
     if args.out:
         write_bytes_atomic(args.out, (text + "\n").encode())

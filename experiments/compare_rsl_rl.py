@@ -59,7 +59,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from quadwarp.config import to_dict  # noqa: E402
-from quadwarp.fileio import write_bytes_atomic  # noqa: E402
+from quadwarp.fileio import finite_or_none, write_bytes_atomic  # noqa: E402
 from quadwarp.learn.ppo import PPOConfig  # noqa: E402
 from quadwarp.learn.train import TrainConfig, resolve  # noqa: E402
 
@@ -361,16 +361,6 @@ def plot(curves: dict[str, list[dict]], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def _jsonable(obj):
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    return obj
-
-
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -424,7 +414,7 @@ def main(argv: list[str] | None = None) -> dict:
         curves[name] = rows
         if result is not None:
             evals[name] = result
-            write_bytes_atomic(out / name / "eval.json", json.dumps(_jsonable(result), indent=2).encode())
+            write_bytes_atomic(out / name / "eval.json", json.dumps(finite_or_none(result), indent=2).encode())
         else:  # an evaluation of an earlier run of this learner is not this run's
             (out / name / "eval.json").unlink(missing_ok=True)
     for name in LEARNERS:
@@ -468,7 +458,7 @@ def main(argv: list[str] | None = None) -> dict:
         plot(curves, png, f"{summary['env']} env, {cfg.env.num_envs} envs, {iterations * per_iter} env-steps, "
                           f"{summary['device']}")
         summary["plot"] = str(png)
-    summary = _jsonable(summary)
+    summary = finite_or_none(summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     brief = {k: v for k, v in summary.items() if k != "hyperparameters"}
     print(json.dumps(brief, indent=2), flush=True)

@@ -1,7 +1,9 @@
-"""Atomic file writes: a temporary file in the target folder, renamed over the target once complete."""
+"""Atomic file writes (a temporary file in the target folder, renamed over the target once complete) and strict JSON
+values."""
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from contextlib import contextmanager
@@ -44,3 +46,14 @@ def atomic_torch_save(obj, path: str | os.PathLike) -> Path:
     with atomic_write(path, "wb") as f:
         torch.save(obj, f)
     return Path(path)
+
+
+def finite_or_none(obj):
+    """``obj`` (nested dicts, lists, tuples) with NaN / inf floats as None, for strict JSON."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_or_none(v) for v in obj]
+    return obj
