@@ -60,7 +60,10 @@ env:
 
   terminations:
     episode_length_s: 20.0
-    contact_groups: [trunk, thigh]
+    contact_groups: [trunk]  # as climb.yaml: thighs that clip a pit's edge are penalized (collision), not terminating.
+                             # With [trunk, thigh] the walking policy's thighs struck a pit edge at every gap
+                             # (0.1 to 0.3 m, /tmp diagnostic 2026-12-13), and a run from it settled on stopping
+                             # 0.13-0.44 m before every gap (run leap/20261213-162054, iterations 905-1197)
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12
@@ -77,7 +80,7 @@ env:
 
   curriculum:
     enabled: true
-    max_init_level: 4
+    max_init_level: 2        # start on the shallow, steppable pits (rows 0-2: 0.1-0.2 m wide, 0.15-0.48 m deep)
     spawn_jitter_m: 1.0
 
   map:
