@@ -179,6 +179,15 @@ def test_specs_shapes_and_standing_height(env):
     # feet carry the weight (~15 kg +- 2 kg)
     feet_fz = env.sim.shape_force[:, env.feet_idx, 2].sum(1)
     assert ((feet_fz > 110) & (feet_fz < 190)).all(), feet_fz
+    # the evaluation's termination causes: none while standing, then each condition named (state set by hand)
+    assert env.termination_causes([0, 1]) == ["", ""]
+    saved = [t.clone() for t in (env.contact_force_norm, env.projected_gravity, env.base_height)]
+    env.contact_force_norm[1, env.shape_groups["thigh"][0]] = 50.0
+    env.projected_gravity[0, 2] = 0.0
+    env.base_height[1] = 0.05
+    assert env.termination_causes([0, 1]) == ["tilted", "thigh contact + base low"]
+    for t, v in zip((env.contact_force_norm, env.projected_gravity, env.base_height), saved):
+        t.copy_(v)
 
 
 @pytest.mark.slow

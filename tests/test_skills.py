@@ -102,6 +102,9 @@ def test_scripted_commands_and_success_rules():
     s.update(pos, term, torch.zeros(3, dtype=torch.bool))
     assert s.success.tolist() == [True, False, False] and s.failed.tolist() == [False, True, False]
     assert s.reason[1] == "terminated" and s.time_s[0] == pytest.approx(0.02)
+    _, named = _script("leap", trials=3)  # with the env's causes, the failure says which condition ended it
+    named.update(pos, term, torch.zeros(3, dtype=torch.bool), causes=lambda ws: ["thigh contact"] * len(ws))
+    assert named.reason[1] == "terminated (thigh contact)" and named.reason[2] == ""
     assert s.command(pos[:, 0]).tolist() == [0.0, 0.0, 1.0]  # finished worlds stand
     # furthest x while live: world 0 stopped at its crossing, world 1 where it fell; neither counts later moves
     pos2 = pos.clone()

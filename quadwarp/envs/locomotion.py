@@ -359,6 +359,19 @@ class LocomotionEnv(EnvBase):
         if self.direction_aware:
             self._apply_commands(torch.zeros(n, dtype=torch.bool, device=self.device))
 
+    def termination_causes(self, worlds: list[int]) -> list[str]:
+        """Why each of ``worlds`` meets a termination condition in the state the last step left (read before a
+        reset): the contact groups over the threshold ("thigh contact"), "tilted" (gravity), "base low"; joined with
+        " + ", "" where none holds. For evaluations (it syncs with the host), not the training loop."""
+        t = self.cfg.terminations
+        idx = torch.as_tensor(worlds, dtype=torch.long, device=self.device)
+        flags = [(f"{g} contact", (self.contact_force_norm[idx][:, self.shape_groups[g]] > t.contact_threshold_n)
+                  .any(1)) for g in t.contact_groups]
+        flags += [("tilted", self.projected_gravity[idx, 2] > t.max_gravity_z),
+                  ("base low", self.base_height[idx] < t.min_base_height_m)]
+        hold = torch.stack([f for _, f in flags], 1).cpu().tolist()
+        return [" + ".join(name for (name, _), h in zip(flags, row) if h) for row in hold]
+
     def _observations(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Policy (N, 45), critic (N, 48) and map (N, L, nx, ny) observations, as new tensors."""
         policy = torch.cat([f(self) for f in obs.POLICY_TERMS], dim=-1)

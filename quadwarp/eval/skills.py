@@ -23,7 +23,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -201,8 +201,10 @@ class ScriptedCommands:
         v = torch.where(going_back, torch.full_like(v, -0.75 * self.speed), v)
         return torch.where(self.done, torch.zeros_like(v), v)
 
-    def update(self, pos: torch.Tensor, terminated: torch.Tensor, truncated: torch.Tensor) -> None:
-        """Advance one policy step with the new base positions (N, 3) and the env's done flags (N,)."""
+    def update(self, pos: torch.Tensor, terminated: torch.Tensor, truncated: torch.Tensor,
+               causes: Callable[[list[int]], list[str]] | None = None) -> None:
+        """Advance one policy step with the new base positions (N, 3) and the env's done flags (N,). ``causes``
+        (the env's ``termination_causes``) names why a failing world terminated: "terminated (thigh contact)"."""
         self.step += 1
         live = ~self.done
         x, y = pos[:, 0], pos[:, 1]
@@ -217,10 +219,13 @@ class ScriptedCommands:
         bad_lane = (y - self.lane_y).abs() > LANE_TOLERANCE_M
         fail = live & (terminated | truncated | bad_lane | ~torch.isfinite(pos).all(1) | back_short)
         timeout = live & ~ok & ~fail & (self.step >= self.limit_steps)
-        for i in torch.nonzero(fail | timeout).flatten().tolist():
-            self.reason[i] = ("terminated" if bool(terminated[i]) else "left_lane" if bool(bad_lane[i])
-                              else "did_not_walk_back" if bool(back_short[i]) else "truncated" if bool(truncated[i])
-                              else "timeout")
+        ended = torch.nonzero(fail | timeout).flatten().tolist()
+        term = [i for i in ended if bool(terminated[i])]
+        why = dict(zip(term, causes(term))) if causes is not None and term else {}
+        for i in ended:
+            self.reason[i] = ((f"terminated ({why[i]})" if why.get(i) else "terminated") if i in term
+                              else "left_lane" if bool(bad_lane[i]) else "did_not_walk_back" if bool(back_short[i])
+                              else "truncated" if bool(truncated[i]) else "timeout")
         ok &= ~fail
         self.time_s = torch.where(ok, torch.full_like(self.time_s, self.step * self.dt), self.time_s)
         self.success |= ok
@@ -287,7 +292,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             env.set_commands(torch.stack([v, torch.zeros_like(v)], 1), heading)
             td = policy.actor(td)
             out = env.step(td)["next"]
-            script.update(env.base_pos_w, out["terminated"].reshape(-1), out["truncated"].reshape(-1))
+            script.update(env.base_pos_w, out["terminated"].reshape(-1), out["truncated"].reshape(-1),
+                          env.termination_causes)
             if recorder is not None:
                 recorder.step(out["reward"], out["terminated"].reshape(-1), out["truncated"].reshape(-1))
             if bool(script.done.all()):
