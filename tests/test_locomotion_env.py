@@ -14,7 +14,7 @@ import torch
 from quadwarp.envs import rewards as R
 from quadwarp.envs.config import LocomotionEnvConfig
 from quadwarp.envs.delay import DelayBuffer, substep_action_lag
-from quadwarp.envs.observations import quat_rotate_inverse, quat_yaw, wrap_angle
+from quadwarp.envs.observations import quat_rotate, quat_rotate_inverse, quat_yaw, wrap_angle
 
 WALK = Path(__file__).resolve().parent.parent / "configs" / "locomotion" / "walk.yaml"
 
@@ -73,6 +73,18 @@ def test_penalty_terms_on_hand_set_state():
     torch.testing.assert_close(R.termination(env), torch.tensor([0.0, 1.0]))
 
 
+def test_feet_in_pit_counts_pressed_feet_below_the_surface():
+    feet = torch.tensor([10, 11, 12, 13])
+    pos = torch.zeros(2, 4, 3)
+    pos[0, :, 2] = torch.tensor([-0.5, -0.5, 0.02, -0.01])  # two feet down a pit, one on the ground, one at the rim
+    pos[1, :, 2] = -0.5
+    force = torch.zeros(2, 19)
+    force[0, [10, 12, 13]] = 50.0  # foot 11 is in the pit but in the air
+    env = state(contact_force_norm=force, feet_idx=feet, feet_pos_w=pos)
+    torch.testing.assert_close(R.feet_in_pit(env, below_m=0.03), torch.tensor([1.0, 0.0]))
+    torch.testing.assert_close(R.feet_in_pit(env, below_m=0.005), torch.tensor([2.0, 0.0]))
+
+
 def test_feet_air_time_rewards_touchdowns_only_when_commanded():
     env = state(feet_air_time=torch.tensor([[0.7, 0.2, 0.0, 0.0], [0.9, 0.0, 0.0, 0.0]]),
                 feet_first_contact=torch.tensor([[True, True, False, False], [True, False, False, False]]),
@@ -86,6 +98,10 @@ def test_quaternion_helpers():
     torch.testing.assert_close(quat_yaw(q), yaw)
     v = torch.tensor([[1.0, 0.0, 0.0]] * 2)
     torch.testing.assert_close(quat_rotate_inverse(q, v), torch.stack([torch.cos(yaw), -torch.sin(yaw), torch.zeros(2)], 1))
+    torch.testing.assert_close(quat_rotate(q, v), torch.stack([torch.cos(yaw), torch.sin(yaw), torch.zeros(2)], 1))
+    g = torch.nn.functional.normalize(torch.randn(5, 4, generator=torch.Generator().manual_seed(0)), dim=1)
+    w = torch.randn(5, 3, generator=torch.Generator().manual_seed(1))
+    torch.testing.assert_close(quat_rotate_inverse(g, quat_rotate(g, w)), w)
     torch.testing.assert_close(wrap_angle(torch.tensor([3 * math.pi / 2, -3 * math.pi / 2])),
                                torch.tensor([-math.pi / 2, math.pi / 2]))
 
@@ -179,6 +195,12 @@ def test_specs_shapes_and_standing_height(env):
     # feet carry the weight (~15 kg +- 2 kg)
     feet_fz = env.sim.shape_force[:, env.feet_idx, 2].sum(1)
     assert ((feet_fz > 110) & (feet_fz < 190)).all(), feet_fz
+    # the feet stand on the ground (sphere centres a radius, 0.022 m, above it), none of them below z = 0
+    feet = env.feet_pos_w
+    feet_ground = torch.stack([env.ground_height(feet[:, k, 0], feet[:, k, 1]) for k in range(4)], 1)
+    assert ((feet[..., 2] - feet_ground - 0.022).abs() < 0.01).all(), feet[..., 2] - feet_ground
+    assert (torch.norm(feet[..., :2] - base[:, None, :2], dim=-1) < 0.4).all()
+    assert torch.equal(R.feet_in_pit(env), torch.zeros(2))
     # the evaluation's termination causes: none while standing, then each condition named (state set by hand)
     assert env.termination_causes([0, 1]) == ["", ""]
     saved = [t.clone() for t in (env.contact_force_norm, env.projected_gravity, env.base_height)]

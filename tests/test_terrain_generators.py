@@ -124,7 +124,7 @@ def test_stairs_step_height(kind, sign, d):
 def test_gap_width_and_depth(d, res):
     s = scene("gap", d, resolution=res)
     expected = 0.1 + 0.5 * d
-    depth = min(1.0, 0.15 + 1.5 * d)  # shallow first rows, 1 m from difficulty 0.57 on
+    depth = min(1.0, 0.05 + 0.15 * d + 2.0 * max(0.0, d - 0.4))  # widened first (shallow to d = 0.4), then deepened
     assert s.meta["pit_depth_m"] == pytest.approx(depth)
     for angle in (0.0, math.pi / 2, math.pi, 3 * math.pi / 2):
         t, h = profile(s, angle, 3.9)

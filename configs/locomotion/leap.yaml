@@ -1,6 +1,6 @@
 # Leap over gaps (paper III-C leaping specialist): gap tiles (a pit ringing the start) whose curriculum rows widen
-# the gap, width 0.1 + 0.5 * difficulty (row 0: 0.1 m .. last row: 0.6 m; Table III 0.45 m), and deepen it,
-# 0.15 m on row 0 to 1 m from difficulty 0.57 on (quadwarp.terrain.generators.gap_depth).
+# the gap, width 0.1 + 0.5 * difficulty (row 0: 0.1 m .. last row: 0.6 m; Table III 0.45 m), and deepen it once
+# it is wide: 0.05-0.1 m to difficulty 0.4 (rows 0-3, gaps to 0.3 m), 1 m from 0.86 on (generators.gap_depth).
 # Faster forward-biased commands (with stops, for Leap-Stop), no base-height target (the ground under a leap is
 # the pit bottom), softer vertical-velocity penalty, longer flight rewarded.
 # Train: quadwarp train configs/locomotion/leap.yaml [KEY=VALUE ...]; evaluate: quadwarp eval skills RUN_DIR --skill leap
@@ -46,6 +46,7 @@ env:
     action_rate: {weight: -0.01}
     joint_pos_limits: {weight: -10.0}
     collision: {weight: -1.0, params: {groups: [trunk, thigh, calf], threshold: 1.0}}
+    feet_in_pit: {weight: -1.0, params: {below_m: 0.03, threshold: 1.0}}   # step across, not into, the shallow pits
     feet_air_time: {weight: 1.5, params: {threshold: 0.5}}
     termination: {weight: 0.0}
 
@@ -60,10 +61,7 @@ env:
 
   terminations:
     episode_length_s: 20.0
-    contact_groups: [trunk]  # as climb.yaml: thighs that clip a pit's edge are penalized (collision), not terminating.
-                             # With [trunk, thigh] the walking policy's thighs struck a pit edge at every gap
-                             # (0.1 to 0.3 m, /tmp diagnostic 2026-12-13), and a run from it settled on stopping
-                             # 0.13-0.44 m before every gap (run leap/20261213-162054, iterations 905-1197)
+    contact_groups: [trunk]  # as climb.yaml: thighs that clip a pit's edge are penalized (collision), not terminating
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12
@@ -80,7 +78,7 @@ env:
 
   curriculum:
     enabled: true
-    max_init_level: 2        # start on the shallow, steppable pits (rows 0-2: 0.1-0.2 m wide, 0.15-0.48 m deep)
+    max_init_level: 2        # start on the shallow pits (rows 0-2: 0.1-0.2 m wide, 0.05-0.08 m deep)
     spawn_jitter_m: 1.0
 
   map:

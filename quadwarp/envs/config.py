@@ -79,6 +79,8 @@ class RewardsConfig:
     """Contacts of trunk, thighs and shins."""
     feet_air_time: RewardTerm = _term(1.0, threshold=0.5)
     """Long steps."""
+    feet_in_pit: RewardTerm = _term(0.0, below_m=0.03, threshold=1.0)
+    """Feet on a pit's floor or walls (gap tiles: ground at z = 0); off by default, on for leaping."""
     termination: RewardTerm = _term(0.0)
     """Penalty on terminated (not truncated) episodes."""
 

@@ -119,6 +119,10 @@ class LocomotionEnv(EnvBase):
         self.contact_force_norm = z(n, sim.shapes_per_world)
         self.feet_air_time, self.feet_contact_prev = z(n, 4), torch.zeros(n, 4, dtype=torch.bool, device=dev)
         self.feet_first_contact = torch.zeros(n, 4, dtype=torch.bool, device=dev)
+        feet = self.feet_idx.cpu().numpy()
+        self._feet_body = torch.as_tensor(sim.shape_body[feet], device=dev)
+        self._feet_offset = torch.as_tensor(sim.shape_offset[feet], **f32)
+        self.feet_pos_w = z(n, 4, 3)
         self.terminated = torch.zeros(n, dtype=torch.bool, device=dev)
         self.truncated = torch.zeros(n, dtype=torch.bool, device=dev)
         self.episode_length = torch.zeros(n, dtype=torch.long, device=dev)
@@ -308,6 +312,9 @@ class LocomotionEnv(EnvBase):
         p = self.base_pos_w
         self.base_height.copy_(p[:, 2] - self.ground_height(p[:, 0], p[:, 1]))
         torch.norm(self.sim.shape_force, dim=-1, out=self.contact_force_norm)
+        calf = self.sim.body_q[:, self._feet_body]  # (N, 4, 7): the poses of the bodies carrying the feet
+        self.feet_pos_w.copy_(calf[..., :3] + obs.quat_rotate(calf[..., 3:], self._feet_offset.expand_as(
+            self.feet_pos_w)))
 
     def _resample_every(self) -> int:
         return max(1, int(round(self.cfg.commands.resampling_time_s / self.step_dt)))

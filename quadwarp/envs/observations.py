@@ -12,6 +12,13 @@ import math
 import torch
 
 
+def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """``v`` (..., 3) rotated by unit quaternions ``q`` (..., 4) (x, y, z, w): R(q) v."""
+    xyz, w = q[..., :3], q[..., 3:4]
+    t = 2.0 * torch.cross(xyz, v, dim=-1)
+    return v + w * t + torch.cross(xyz, t, dim=-1)
+
+
 def quat_rotate_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     """``v`` (N, 3) expressed in the frame rotated by unit quaternions ``q`` (N, 4) (x, y, z, w): R(q)^T v."""
     xyz, w = q[..., :3], q[..., 3:4]

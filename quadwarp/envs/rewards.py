@@ -8,7 +8,8 @@ z above the ground under it [m]; ``commands`` (N, 3) (vx, vy, wz); ``heading_err
 yaw - target yaw [rad]; ``direction_aware`` bool; ``joint_pos``, ``joint_vel``, ``joint_acc``,
 ``torques``, ``actions``, ``prev_actions`` (N, 12); ``soft_joint_limits`` (12, 2);
 ``contact_force_norm`` (N, S) per robot shape [N]; ``shape_groups`` dict name -> LongTensor of
-shape indices ("trunk", "hip", "thigh", "calf", "foot"); ``feet_air_time``, ``feet_first_contact`` (N, 4);
+shape indices ("trunk", "hip", "thigh", "calf", "foot"); ``feet_idx`` (4,) the feet's shape indices;
+``feet_pos_w`` (N, 4, 3) foot centres, world frame [m]; ``feet_air_time``, ``feet_first_contact`` (N, 4);
 ``terminated`` (N,) bool.
 """
 
@@ -84,6 +85,13 @@ def feet_air_time(env, threshold: float = 0.5, min_command: float = 0.1) -> torc
     return r * (torch.norm(env.commands[:, :2], dim=1) > min_command).float()
 
 
+def feet_in_pit(env, below_m: float = 0.03, threshold: float = 1.0) -> torch.Tensor:
+    """Number of feet pressed (> ``threshold`` [N]) more than ``below_m`` under z = 0: on terrains whose walking
+    surface is z = 0 (the gap tiles), feet on a pit's floor or walls."""
+    down = env.contact_force_norm[:, env.feet_idx] > threshold
+    return torch.sum((down & (env.feet_pos_w[..., 2] < -below_m)).float(), dim=1)
+
+
 def termination(env) -> torch.Tensor:
     """1 where the episode terminated (not truncated) this step."""
     return env.terminated.float()
@@ -91,5 +99,5 @@ def termination(env) -> torch.Tensor:
 
 REWARDS = {f.__name__: f for f in (track_lin_vel_xy, track_ang_vel_z, lin_vel_z, ang_vel_xy, flat_orientation,
                                    base_height, torques, joint_acc, action_rate, joint_pos_limits, collision,
-                                   feet_air_time, termination)}
+                                   feet_air_time, feet_in_pit, termination)}
 """Reward terms by config name."""

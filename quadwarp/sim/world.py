@@ -191,6 +191,8 @@ class LocomotionSim:
             self.shape_names = tuple(last)
             self.body_names = tuple(body_last)
             self.shape_body = np.asarray(robot.shape_body, np.int64)
+            self.shape_offset = np.array([[float(x) for x in list(t)[:3]] for t in robot.shape_transform], np.float32)
+            """Each robot shape's position in its body's frame [m]. Shape: (S, 3)."""
             # K static box shapes per world (body -1: world-local after replicate), after the robot's shapes; their
             # poses and half extents are written per world by place_boxes (SolverMuJoCo batches geom_pos/quat/size)
             nb_scene = len(scene.boxes)

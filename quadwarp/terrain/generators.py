@@ -195,12 +195,16 @@ def stairs_down(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
 
 
 def gap_depth(difficulty: float) -> float:
-    """Pit depth of a gap tile [m]: 0.15 + 1.5 * difficulty, at most ``PIT_DEPTH_M`` (from difficulty 0.57 on).
+    """Pit depth of a gap tile [m]: 0.05 + 0.15 * d while the difficulty d <= 0.4 (gaps to 0.3 m), then 2 m deeper
+    per unit of difficulty, at most ``PIT_DEPTH_M`` (from d = 0.86 on).
 
-    The first rows' pits can be stepped into and out of, so that a policy can learn to step across a pit before a
-    misstep ends its episode. (With 1 m pits on every row, the walking policy a leap run starts from ended nearly
-    every episode at the pit, and that run settled on standing still wherever a pit was in its map.)"""
-    return min(PIT_DEPTH_M, 0.15 + 1.5 * check_difficulty(difficulty))
+    A pit is first widened and only then deepened: on the early rows a misstep into it can be walked out of, so a
+    policy learns to step across (the ``feet_in_pit`` penalty says where not to put its feet) before a misstep ends
+    its episode. Both earlier schedules made leap runs settle on stopping at pits: 1 m on every row (the walking
+    policy ended nearly every episode at the pit), and 0.15 + 1.5 d (the walking policy tripped at every 0.15 m
+    row-0 pit; the run then crossed rows 0-1 and stopped at the 0.48 m deep row-2 pits and beyond)."""
+    d = check_difficulty(difficulty)
+    return min(PIT_DEPTH_M, 0.05 + 0.15 * d + 2.0 * max(0.0, d - 0.4))
 
 
 def gap(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1) -> Scene:
