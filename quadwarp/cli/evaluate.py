@@ -1,4 +1,5 @@
-"""``quadwarp eval``: evaluate trained policies (``eval skills``: paper Tables II / III scenarios)."""
+"""``quadwarp eval``: evaluate trained policies (``eval skills``: paper Tables II / III scenarios; ``eval rows``:
+the training curriculum, row by row)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from .common import positive_float, positive_int
 
 
 def register(sub) -> None:
-    """Add ``eval`` with its ``skills`` subcommand."""
+    """Add ``eval`` with its ``skills`` and ``rows`` subcommands."""
     e = sub.add_parser("eval", help="evaluate a trained policy (eval skills: crawl / climb / leap test lanes)",
                        description="Evaluate trained policies on fixed test scenes.")
     esub = e.add_subparsers(dest="eval_command", metavar="WHAT", required=True)
@@ -39,6 +40,23 @@ def register(sub) -> None:
     s.add_argument("--record", default=None, metavar="FILE.npz",
                    help="also write the rollout as a recording for quadwarp view (first 64 worlds)")
     s.set_defaults(run=run_skills)
+    r = esub.add_parser(
+        "rows", help="how far a policy gets on each row of its training curriculum, and why its runs end",
+        description="Put robots on every row of the run's own curriculum terrain (its config), walk them straight "
+                    "ahead at --speed, and report per row how many passed half a tile (what the curriculum "
+                    "promotes for), how many stopped short without terminating, and the termination causes of the "
+                    "rest (contact group, tilted, base low). Prints JSON; writes rows.json, rows.md and rows.png.")
+    r.add_argument("path", metavar="RUN_OR_CHECKPOINT", help="a run folder of quadwarp train (its latest.pt) or a .pt")
+    r.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted path (env.*, ppo.*)")
+    r.add_argument("--per-row", type=positive_int, default=4, help="robots on each row (default: 4)")
+    r.add_argument("--speed", type=positive_float, default=0.9, help="forward command [m/s] (default: 0.9)")
+    r.add_argument("--time", type=positive_float, default=8.0, metavar="S", help="seconds to walk (default: 8)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the spawns and randomization")
+    r.add_argument("--domain-rand", action="store_true", help="Table I randomization on (default: nominal robot)")
+    r.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda:0 if present, else cpu)")
+    r.add_argument("--out", default=None, metavar="DIR",
+                   help="report folder (default: <run>/eval_rows, or next to the checkpoint)")
+    r.set_defaults(run=run_rows)
 
 
 def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -54,5 +72,21 @@ def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
                              params, not args.no_domain_rand, args.overrides, args.record)
     out = Path(args.out) if args.out else (Path(args.path) if Path(args.path).is_dir() else ckpt.parent) / "eval_skills"
     result["report"] = {k: str(v) for k, v in write_report(result, out).items()}
+    print(json.dumps(result))
+    return 0
+
+
+def run_rows(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """Probe the curriculum rows, print the JSON, write the report."""
+    from pathlib import Path
+
+    from ..eval.rows import evaluate_rows, write_rows_report
+    from ..eval.skills import resolve_checkpoint
+
+    ckpt, _ = resolve_checkpoint(args.path)
+    result = evaluate_rows(ckpt, args.per_row, args.device, args.seed, args.speed, args.time, args.domain_rand,
+                           args.overrides)
+    out = Path(args.out) if args.out else (Path(args.path) if Path(args.path).is_dir() else ckpt.parent) / "eval_rows"
+    result["report"] = {k: str(v) for k, v in write_rows_report(result, out).items()}
     print(json.dumps(result))
     return 0

@@ -1,0 +1,122 @@
+"""``quadwarp eval rows``: how far a policy gets on each row of its training curriculum, and why its runs end.
+
+The probe builds the run's own env (its config: terrain kinds, rows, terminations) with ``per_row`` robots on every
+curriculum row, walks them straight ahead at a fixed speed and heading, and records per robot the furthest distance
+from its spawn and the first termination with its cause (the env's ``termination_causes``). A robot that gets past
+half a tile has done what the curriculum promotes for; one that neither gets there nor terminates stopped. This is
+the question a stalled terrain level asks: does the policy fail at a row (and how), or stop in front of it?
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+
+@torch.no_grad()
+def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None = None, seed: int = 0,
+                  speed: float = 0.9, time_s: float = 8.0, domain_rand: bool = False,
+                  overrides: list[str] | None = None) -> dict[str, Any]:
+    """Run ``per_row`` robots on each curriculum row of the checkpoint's config; returns a JSON-ready dict."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from ..envs.locomotion import LocomotionEnv
+    from ..learn.ppo import load_policy
+    from ..learn.train import resolve
+    from .skills import resolve_checkpoint
+
+    t0 = time.perf_counter()
+    ckpt, cfg_path = resolve_checkpoint(checkpoint)
+    base = resolve(cfg_path, list(overrides or []))
+    rows = int(base.env.terrain.rows)
+    if not base.env.terrain.kinds:
+        raise ValueError("eval rows needs a curriculum terrain (env.terrain.kinds is empty)")
+    cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}", "env.curriculum.enabled=true",
+                             "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
+                  num_envs=rows * per_row, device=device)
+    env = LocomotionEnv(cfg.env)
+    row_of = torch.arange(rows, device=env.device).repeat_interleave(per_row)
+    env.terrain_level.copy_(row_of)
+    td = env.reset()  # no episode has run: the curriculum keeps the rows just set
+    policy = load_policy(ckpt, env, cfg.ppo.device)
+    env.set_commands(torch.tensor([[float(speed), 0.0]]), env.base_yaw.clone())  # straight ahead, as spawned
+    start = env.base_pos_w[:, :2].clone()
+    n = env.num_envs
+    reach = torch.zeros(n, device=env.device)
+    ended = torch.zeros(n, dtype=torch.bool, device=env.device)
+    cause = [""] * n
+    steps = max(1, int(round(time_s / env.step_dt)))
+    t_build = time.perf_counter() - t0
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(steps):
+            td = policy.actor(td)
+            out = env.step(td)["next"]
+            d = torch.norm(env.base_pos_w[:, :2] - start, dim=1).nan_to_num_(nan=0.0)
+            reach = torch.where(ended, reach, torch.maximum(reach, d))
+            newly = out["terminated"].reshape(-1) & ~ended
+            idx = torch.nonzero(newly).flatten().tolist()
+            for i, c in zip(idx, env.termination_causes(idx) if idx else []):
+                cause[i] = c or "terminated"
+            ended |= newly
+            td = out
+    tiles = env.tiles
+    half = 0.5 * float(tiles["tile_size_m"])
+    reach_np, ended_np = reach.cpu().numpy(), ended.cpu().numpy()
+    rows_out = []
+    for r in range(rows):
+        w = np.arange(r * per_row, (r + 1) * per_row)
+        passed = reach_np[w] > half
+        failures: dict[str, int] = {}
+        for i in w[~passed & ended_np[w]]:
+            failures[cause[i]] = failures.get(cause[i], 0) + 1
+        rows_out.append({"row": r, "difficulty": round(float(tiles["difficulty"][r]), 4),
+                         "passed": int(passed.sum()), "trials": per_row, "pass_rate": float(passed.mean()),
+                         "stopped": int((~passed & ~ended_np[w]).sum()),
+                         "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures})
+    return {"checkpoint": str(ckpt), "device": str(env.device), "kinds": list(cfg.env.terrain.kinds), "rows": rows,
+            "per_row": per_row, "seed": seed, "speed_mps": float(speed), "time_s": steps * env.step_dt,
+            "domain_rand": bool(domain_rand), "pass_distance_m": half, "build_s": round(t_build, 2),
+            "rollout_s": round(time.perf_counter() - t0 - t_build, 2), "results": rows_out}
+
+
+def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
+    """Write rows.json, rows.md (a table) and rows.png (pass and stop rates per row) into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"json": out / "rows.json", "md": out / "rows.md", "png": out / "rows.png"}
+    paths["json"].write_text(json.dumps(result, indent=2) + "\n")
+    lines = ["# Curriculum rows", "", f"checkpoint `{result['checkpoint']}`, terrain {', '.join(result['kinds'])}, "
+             f"{result['per_row']} robots a row, {result['speed_mps']} m/s straight ahead for {result['time_s']:.1f} s, "
+             f"passed = beyond {result['pass_distance_m']:.1f} m, seed {result['seed']}, device {result['device']}", "",
+             "| row | difficulty | passed | stopped | reach [m] | failures |", "| --- | --- | --- | --- | --- | --- |"]
+    for r in result["results"]:
+        fails = ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())) or "-"
+        lines.append(f"| {r['row']} | {r['difficulty']:.2f} | {r['passed']}/{r['trials']} | {r['stopped']} | "
+                     f"{r['mean_reach_m']:.2f} | {fails} |")
+    paths["md"].write_text("\n".join(lines) + "\n")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = result["results"]
+    x = [r["row"] for r in res]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(x, [r["pass_rate"] for r in res], "o-", label="passed")
+    ax.plot(x, [r["stopped"] / r["trials"] for r in res], "s--", label="stopped")
+    ax.set_xlabel("curriculum row")
+    ax.set_ylabel("fraction of robots")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title(", ".join(result["kinds"]))
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(paths["png"], dpi=100)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,37 @@
+"""``quadwarp eval rows`` end to end on the CPU: 2 curriculum rows, 1 robot each, the shipped walking policy."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+WALK = ROOT / "checkpoints" / "walk" / "policy.pt"
+SMALL = ["env.terrain.kinds=[gap]", "env.terrain.rows=2", "env.terrain.cols_per_kind=1", "env.terrain.tile_size_m=4.0"]
+
+
+@pytest.mark.slow
+def test_eval_rows_cli_reports_every_row(tmp_path):
+    out = tmp_path / "rows"
+    cmd = [sys.executable, "-m", "quadwarp", "eval", "rows", str(WALK), *SMALL, "--per-row", "1", "--time", "0.4",
+           "--speed", "0.05", "--device", "cpu", "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["kinds"] == ["gap"] and result["rows"] == 2 and result["pass_distance_m"] == pytest.approx(2.0)
+    assert [r["row"] for r in result["results"]] == [0, 1]
+    assert [r["difficulty"] for r in result["results"]] == [0.0, 1.0]
+    for r in result["results"]:  # 0.4 s at 0.05 m/s: nobody gets 2 m, nobody falls on the start platform
+        assert r["trials"] == 1 and r["passed"] == 0 and r["stopped"] == 1 and r["failures"] == {}
+        assert 0.0 <= r["mean_reach_m"] < 0.2
+    assert json.loads((out / "rows.json").read_text())["results"] == result["results"]
+    assert "| 1 | 1.00 | 0/1 | 1 |" in (out / "rows.md").read_text() and (out / "rows.png").stat().st_size > 0
+
+
+def test_eval_rows_rejects_a_missing_checkpoint(tmp_path):
+    from quadwarp.eval.rows import evaluate_rows
+
+    with pytest.raises(FileNotFoundError):
+        evaluate_rows(tmp_path / "nope.pt")
