@@ -9,18 +9,19 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 WALK = ROOT / "checkpoints" / "walk" / "policy.pt"
-SMALL = ["env.terrain.kinds=[gap]", "env.terrain.rows=2", "env.terrain.cols_per_kind=1", "env.terrain.tile_size_m=4.0"]
+LEAP = ROOT / "configs" / "locomotion" / "leap.yaml"
+SMALL = ["env.terrain.rows=2", "env.terrain.cols_per_kind=1", "env.terrain.tile_size_m=4.0"]
 
 
 @pytest.mark.slow
 def test_eval_rows_cli_reports_every_row(tmp_path):
     out = tmp_path / "rows"
     cmd = [sys.executable, "-m", "quadwarp", "eval", "rows", str(WALK), *SMALL, "--per-row", "1", "--time", "0.4",
-           "--speed", "0.05", "--device", "cpu", "--out", str(out)]
+           "--speed", "0.05", "--device", "cpu", "--out", str(out), "--config", str(LEAP)]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert result["kinds"] == ["gap"] and result["rows"] == 2 and result["pass_distance_m"] == pytest.approx(2.0)
+    assert result["config"] == str(LEAP) and result["kinds"] == ["gap"] and result["rows"] == 2 and result["pass_distance_m"] == pytest.approx(2.0)
     assert [r["row"] for r in result["results"]] == [0, 1]
     assert [r["difficulty"] for r in result["results"]] == [0.0, 1.0]
     for r in result["results"]:  # 0.4 s at 0.05 m/s: nobody gets 2 m, nobody falls on the start platform

@@ -48,6 +48,8 @@ def register(sub) -> None:
                     "rest (contact group, tilted, base low). Prints JSON; writes rows.json, rows.md and rows.png.")
     r.add_argument("path", metavar="RUN_OR_CHECKPOINT", help="a run folder of quadwarp train (its latest.pt) or a .pt")
     r.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted path (env.*, ppo.*)")
+    r.add_argument("--config", default=None, metavar="YAML",
+                   help="the env of this experiment config instead of the run's (e.g. a walking policy on leap.yaml)")
     r.add_argument("--per-row", type=positive_int, default=4, help="robots on each row (default: 4)")
     r.add_argument("--speed", type=positive_float, default=0.9, help="forward command [m/s] (default: 0.9)")
     r.add_argument("--time", type=positive_float, default=8.0, metavar="S", help="seconds to walk (default: 8)")
@@ -85,7 +87,7 @@ def run_rows(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     ckpt, _ = resolve_checkpoint(args.path)
     result = evaluate_rows(ckpt, args.per_row, args.device, args.seed, args.speed, args.time, args.domain_rand,
-                           args.overrides)
+                           args.overrides, args.config)
     out = Path(args.out) if args.out else (Path(args.path) if Path(args.path).is_dir() else ckpt.parent) / "eval_rows"
     result["report"] = {k: str(v) for k, v in write_rows_report(result, out).items()}
     print(json.dumps(result))

@@ -21,8 +21,9 @@ import torch
 @torch.no_grad()
 def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None = None, seed: int = 0,
                   speed: float = 0.9, time_s: float = 8.0, domain_rand: bool = False,
-                  overrides: list[str] | None = None) -> dict[str, Any]:
-    """Run ``per_row`` robots on each curriculum row of the checkpoint's config; returns a JSON-ready dict."""
+                  overrides: list[str] | None = None, config: str | Path | None = None) -> dict[str, Any]:
+    """Run ``per_row`` robots on each curriculum row of the checkpoint's config (or of ``config``, an experiment
+    YAML: e.g. the walking policy a leap run starts from, on the leap curriculum); returns a JSON-ready dict."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from ..envs.locomotion import LocomotionEnv
@@ -32,6 +33,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
 
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
+    cfg_path = Path(config) if config is not None else cfg_path
     base = resolve(cfg_path, list(overrides or []))
     rows = int(base.env.terrain.rows)
     if not base.env.terrain.kinds:
@@ -78,7 +80,8 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
                          "passed": int(passed.sum()), "trials": per_row, "pass_rate": float(passed.mean()),
                          "stopped": int((~passed & ~ended_np[w]).sum()),
                          "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures})
-    return {"checkpoint": str(ckpt), "device": str(env.device), "kinds": list(cfg.env.terrain.kinds), "rows": rows,
+    return {"checkpoint": str(ckpt), "config": None if cfg_path is None else str(cfg_path), "device": str(env.device),
+            "kinds": list(cfg.env.terrain.kinds), "rows": rows,
             "per_row": per_row, "seed": seed, "speed_mps": float(speed), "time_s": steps * env.step_dt,
             "domain_rand": bool(domain_rand), "pass_distance_m": half, "build_s": round(t_build, 2),
             "rollout_s": round(time.perf_counter() - t0 - t_build, 2), "results": rows_out}
