@@ -26,9 +26,9 @@ def test_eval_rows_cli_reports_every_row(tmp_path):
     assert [r["difficulty"] for r in result["results"]] == [0.0, 1.0]
     for r in result["results"]:  # 0.4 s at 0.05 m/s: nobody gets 2 m, nobody falls on the start platform
         assert r["trials"] == 1 and r["passed"] == 0 and r["stopped"] == 1 and r["failures"] == {}
-        assert 0.0 <= r["mean_reach_m"] < 0.2
+        assert 0.0 <= r["mean_reach_m"] < 0.2 and r["by_kind"] == {"gap": {"passed": 0, "trials": 1}}
     assert json.loads((out / "rows.json").read_text())["results"] == result["results"]
-    assert "| 1 | 1.00 | 0/1 | 1 |" in (out / "rows.md").read_text() and (out / "rows.png").stat().st_size > 0
+    assert "| 1 | 1.00 | 0/1 | 1 | 0.0" in (out / "rows.md").read_text() and (out / "rows.png").stat().st_size > 0
 
 
 def test_eval_rows_rejects_a_missing_checkpoint(tmp_path):

@@ -69,6 +69,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     tiles = env.tiles
     half = 0.5 * float(tiles["tile_size_m"])
     reach_np, ended_np = reach.cpu().numpy(), ended.cpu().numpy()
+    kind_of = np.array(tiles["kinds"])[env.terrain_col.cpu().numpy()]  # each robot's tile kind (its column's)
     rows_out = []
     for r in range(rows):
         w = np.arange(r * per_row, (r + 1) * per_row)
@@ -76,10 +77,13 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
         failures: dict[str, int] = {}
         for i in w[~passed & ended_np[w]]:
             failures[cause[i]] = failures.get(cause[i], 0) + 1
+        by_kind = {str(k): {"passed": int(passed[kind_of[w] == k].sum()), "trials": int((kind_of[w] == k).sum())}
+                   for k in dict.fromkeys(kind_of[w])}
         rows_out.append({"row": r, "difficulty": round(float(tiles["difficulty"][r]), 4),
                          "passed": int(passed.sum()), "trials": per_row, "pass_rate": float(passed.mean()),
                          "stopped": int((~passed & ~ended_np[w]).sum()),
-                         "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures})
+                         "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures,
+                         "by_kind": by_kind})
     return {"checkpoint": str(ckpt), "config": None if cfg_path is None else str(cfg_path), "device": str(env.device),
             "kinds": list(cfg.env.terrain.kinds), "rows": rows,
             "per_row": per_row, "seed": seed, "speed_mps": float(speed), "time_s": steps * env.step_dt,
@@ -96,11 +100,13 @@ def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path
     lines = ["# Curriculum rows", "", f"checkpoint `{result['checkpoint']}`, terrain {', '.join(result['kinds'])}, "
              f"{result['per_row']} robots a row, {result['speed_mps']} m/s straight ahead for {result['time_s']:.1f} s, "
              f"passed = beyond {result['pass_distance_m']:.1f} m, seed {result['seed']}, device {result['device']}", "",
-             "| row | difficulty | passed | stopped | reach [m] | failures |", "| --- | --- | --- | --- | --- | --- |"]
+             "| row | difficulty | passed | stopped | reach [m] | failures | passed by kind |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in result["results"]:
         fails = ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())) or "-"
+        kinds = ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in r["by_kind"].items())
         lines.append(f"| {r['row']} | {r['difficulty']:.2f} | {r['passed']}/{r['trials']} | {r['stopped']} | "
-                     f"{r['mean_reach_m']:.2f} | {fails} |")
+                     f"{r['mean_reach_m']:.2f} | {fails} | {kinds} |")
     paths["md"].write_text("\n".join(lines) + "\n")
 
     import matplotlib
