@@ -181,6 +181,24 @@ def test_boxes_climb_heights_and_rest(d):
         assert np.ptp(top) > 0.02  # varied heights
 
 
+@pytest.mark.parametrize("d", DIFFICULTIES)
+@pytest.mark.parametrize("seed", (0, 3, 11))
+def test_boxes_climb_ring_closes_every_way_out(d, seed):
+    """Every straight line out of the start runs into a box within 3 m (3 cm above the ground, oriented boxes)."""
+    s = scene("boxes_climb", d, seed)
+    b = s.boxes
+    x0, y0, _ = s.spawns[0]
+    phi = np.linspace(0.0, 2 * np.pi, 360, endpoint=False)
+    r = np.arange(0.0, 3.0, 0.02)
+    pts = np.stack([x0 + r[None, :] * np.cos(phi)[:, None], y0 + r[None, :] * np.sin(phi)[:, None],
+                    np.full((len(phi), len(r)), 0.03)], -1).reshape(-1, 3)
+    rot = quat_to_matrix(b.quat)  # (M, 3, 3) box axes in world
+    local = np.einsum("mji,pmj->pmi", rot, pts[:, None, :] - b.center[None])  # R^T (p - c)
+    inside = np.all(np.abs(local) <= b.half_extents[None], axis=-1).any(1).reshape(len(phi), len(r))
+    assert inside.any(1).all(), f"{(~inside.any(1)).sum()} of 360 directions leave the start without a box"
+    assert s.meta["num_ring_boxes"] >= 8 and len(b) <= 16  # all in physics (sim.boxes_per_world 16 nearest)
+
+
 def test_boxes_climb_height_grows():
     tops = [scene("boxes_climb", d).boxes.aabb()[1][:, 2].max() for d in DIFFICULTIES]
     assert tops[0] < tops[1] < tops[2] and tops[2] > 0.42

@@ -318,30 +318,68 @@ def _scatter(rng: np.random.Generator, n: int, extent: float, propose, keep_out:
     return Boxes.concat(placed)
 
 
+def _resting_box(rng: np.random.Generator, xy, half_xy, yaw: float, top: float, max_tilt_rad: float) -> Boxes:
+    """A box of footprint half sizes ``half_xy`` [m] at ``xy`` with ``yaw`` [rad], a random tilt up to
+    ``max_tilt_rad``, its top ``top`` [m] above the ground and sunk so no gap is left under it; STEP when both sides
+    are >= 1 m, else BLOCK."""
+    half_xy = np.asarray(half_xy, np.float64)
+    q = pose_quat(yaw, rng.uniform(0, max_tilt_rad), rng.uniform(0, 2 * np.pi))
+    m = quat_to_matrix(q)[2]  # world z of the box axes
+    hz = top / (2 * m[2])  # puts the top at ``top``
+    cz = m[2] * hz - abs(m[0]) * half_xy[0] - abs(m[1]) * half_xy[1]  # puts the highest bottom corner at 0
+    kind = ObstacleType.STEP if min(half_xy) >= 0.5 else ObstacleType.BLOCK
+    return Boxes.make([*xy, cz], [*half_xy, hz], kind=kind, quat=q)
+
+
+def _box_ring(rng: np.random.Generator, h_max: float, max_tilt_rad: float) -> tuple[Boxes, float]:
+    """A closed square ring of resting boxes around the origin (inner half size 1-1.5 m): each side 2-3 boxes,
+    0.5-1 m thick, overlapping, their yaw jittered by up to 0.1 rad, tops 0.6-1 times ``h_max`` (at least 0.1 m),
+    tilted no more than keeps a long box's top face at least half its height above the ground.
+    Returns the boxes and the ring's outer half size [m]."""
+    inner = rng.uniform(1.0, 1.5)
+    span = inner + 1.0  # each side runs past the corners (sides are at most 1 m thick)
+    parts = []
+    for side in range(4):
+        normal = np.array([np.cos(side * np.pi / 2), np.sin(side * np.pi / 2)])
+        tangent = np.array([-normal[1], normal[0]])
+        thick = rng.uniform(0.25, 0.5)
+        k = int(rng.integers(2, 4))
+        cuts = np.concatenate([[-span], np.sort(rng.uniform(-0.6 * span, 0.6 * span, k - 1)), [span]])
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            xy = normal * (inner + thick) + tangent * 0.5 * (a + b)
+            half_t = 0.5 * (b - a) + 0.05  # 0.1 m of overlap with the neighbour
+            yaw = side * np.pi / 2 + np.pi / 2 + rng.uniform(-0.1, 0.1)  # local x along the side
+            top = max(0.1, h_max * rng.uniform(0.6, 1.0))
+            tilt = min(max_tilt_rad, 0.25 * top / half_t)  # a long box's low end stays >= half its height up
+            parts.append(_resting_box(rng, xy, (half_t, thick), yaw, top, tilt))
+    return Boxes.concat(parts), inner + 1.0
+
+
 def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1,
                 max_tilt_rad: float = 0.08) -> Scene:
-    """Boxes resting on flat ground around the start, to climb: tops 0.6-1 times 0.1 + 0.4 * difficulty [m] above
-    the ground (at least 0.1 m), random yaw and a slight tilt, sunk so no gap is left under them; boxes with both
-    sides >= 1 m are STEP, the others BLOCK."""
+    """Boxes resting on flat ground around the start, to climb: a closed square ring of boxes (every way out of
+    the start crosses one) and a few more scattered outside it, tops 0.6-1 times 0.1 + 0.4 * difficulty [m] above
+    the ground (at least 0.1 m), random yaw (the ring's jittered) and a slight tilt, sunk so no gap is left under
+    them; boxes with both sides >= 1 m are STEP, the others BLOCK.
+
+    (Scattered boxes alone left straight paths out between them: a climbing policy walked past them on every row,
+    and the curriculum promoted it without a climb; ``quadwarp eval rows`` of climb run 20261213-072601.)"""
     d, g = check_difficulty(difficulty), _grid(size_m, resolution)
     h_max = 0.1 + 0.4 * d
 
     def propose(rng: np.random.Generator, xy: np.ndarray, k: int) -> Boxes:
-        half = rng.uniform(0.2, 0.8, 2)
-        q = pose_quat(rng.uniform(0, np.pi), rng.uniform(0, max_tilt_rad), rng.uniform(0, 2 * np.pi))
-        m = quat_to_matrix(q)[2]  # world z of the box axes
-        h = max(0.1, h_max * rng.uniform(0.6, 1.0))
-        hz = h / (2 * m[2])  # puts the top at h
-        cz = m[2] * hz - abs(m[0]) * half[0] - abs(m[1]) * half[1]  # puts the highest bottom corner at 0
-        kind = ObstacleType.STEP if min(half) >= 0.5 else ObstacleType.BLOCK
-        return Boxes.make([*xy, cz], [*half, hz], kind=kind, quat=q)
+        top = max(0.1, h_max * rng.uniform(0.6, 1.0))
+        return _resting_box(rng, xy, rng.uniform(0.2, 0.8, 2), rng.uniform(0, np.pi), top, max_tilt_rad)
 
     rng = np.random.default_rng(seed)
-    boxes = _scatter(rng, int(rng.integers(8, 15)), min(g.half) * g.resolution - 0.2, propose, CLIMB_KEEP_OUT_M, 0.3)
-    tops = boxes.aabb()[1][:, 2]
+    ring, outer = _box_ring(rng, h_max, max_tilt_rad)
+    extra = _scatter(rng, int(rng.integers(2, 5)), min(g.half) * g.resolution - 0.2, propose, outer + 0.3, 0.3)
+    boxes = Boxes.concat([ring, extra])
+    lo, hi = boxes.aabb()
+    clear = float(min(rect_point_distance(np.r_[lo[i, :2], hi[i, :2]], np.zeros(2))[0] for i in range(len(boxes))))
     return _tile("boxes_climb", d, seed, g, np.zeros(g.di.shape), boxes, block_height_m=h_max,
-                 spawn_clear_m=CLIMB_KEEP_OUT_M,
-                 block_heights_m=tops, num_boxes=len(boxes), max_tilt_rad=max_tilt_rad)
+                 spawn_clear_m=clear, block_heights_m=hi[:, 2], num_boxes=len(boxes), num_ring_boxes=len(ring),
+                 ring_half_size_m=outer, max_tilt_rad=max_tilt_rad)
 
 
 def boxes_crawl(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1,
