@@ -199,6 +199,25 @@ def test_boxes_climb_ring_closes_every_way_out(d, seed):
     assert s.meta["num_ring_boxes"] >= 8 and len(b) <= 16  # all in physics (sim.boxes_per_world 16 nearest)
 
 
+@pytest.mark.parametrize("d", DIFFICULTIES)
+@pytest.mark.parametrize("seed", (0, 3, 11))
+def test_boxes_crawl_ring_covers_every_way_out(d, seed):
+    """Every straight line out of the start passes under a slab within 3 m."""
+    s = scene("boxes_crawl", d, seed)
+    slabs = s.boxes.select(s.boxes.kind == ObstacleType.OVERHANG)
+    x0, y0, _ = s.spawns[0]
+    phi = np.linspace(0.0, 2 * np.pi, 360, endpoint=False)
+    r = np.arange(0.0, 3.0, 0.02)
+    pts = np.stack([x0 + r[None, :] * np.cos(phi)[:, None], y0 + r[None, :] * np.sin(phi)[:, None]], -1)
+    yaw = 2 * np.arctan2(slabs.quat[:, 2], slabs.quat[:, 3])  # slabs are yawed only
+    d_xy = pts.reshape(-1, 1, 2) - slabs.center[None, :, :2]
+    along = d_xy[..., 0] * np.cos(yaw) + d_xy[..., 1] * np.sin(yaw)
+    across = -d_xy[..., 0] * np.sin(yaw) + d_xy[..., 1] * np.cos(yaw)
+    under = ((np.abs(along) <= slabs.half_extents[:, 0]) & (np.abs(across) <= slabs.half_extents[:, 1])).any(1)
+    assert under.reshape(len(phi), len(r)).any(1).all()
+    assert len(s.boxes) <= 16  # all in physics (sim.boxes_per_world 16 nearest)
+
+
 def test_boxes_climb_height_grows():
     tops = [scene("boxes_climb", d).boxes.aabb()[1][:, 2].max() for d in DIFFICULTIES]
     assert tops[0] < tops[1] < tops[2] and tops[2] > 0.42
@@ -219,8 +238,10 @@ def test_boxes_crawl_clearance(d):
 def test_boxes_crawl_supports_reach_the_slab():
     s = boxes_crawl(1.0, 4, supports=True)
     legs = s.boxes.select(s.boxes.kind == ObstacleType.POLE)
-    slabs = s.boxes.select(s.boxes.kind == ObstacleType.OVERHANG)
-    assert len(legs) == 2 * len(slabs)
+    scattered = np.arange(len(s.boxes)) >= s.meta["num_ring_boxes"]  # the ring's slabs have no legs (a way under)
+    assert not (s.boxes.kind[~scattered] == ObstacleType.POLE).any()
+    slabs = s.boxes.select(scattered & (s.boxes.kind == ObstacleType.OVERHANG))
+    assert len(slabs) >= 1 and len(legs) == 2 * len(slabs)
     lo, hi = legs.aabb()
     assert np.abs(lo[:, 2]).max() < 1e-5
     assert hi[:, 2] == pytest.approx(np.repeat(slabs.aabb()[0][:, 2], 2), abs=1e-5)

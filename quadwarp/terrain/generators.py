@@ -21,11 +21,8 @@ import numpy as np
 from .scene import Boxes, HeightField, ObstacleType, Scene, quat_to_matrix
 
 PIT_DEPTH_M = 1.0
-"""Depth of gaps (pits) below the surrounding ground [m] (the gap tiles' from difficulty 0.57 on, test and
+"""Depth of gaps (pits) below the surrounding ground [m] (the gap tiles' from difficulty 0.86 on, test and
 navigation scenes')."""
-CLIMB_KEEP_OUT_M = 0.6
-CRAWL_KEEP_OUT_M = 0.5
-"""Box footprints of the climb / crawl tiles keep this far from the start [m] (their meta's ``spawn_clear_m``)."""
 
 
 def check_difficulty(difficulty: Any) -> float:
@@ -331,28 +328,27 @@ def _resting_box(rng: np.random.Generator, xy, half_xy, yaw: float, top: float, 
     return Boxes.make([*xy, cz], [*half_xy, hz], kind=kind, quat=q)
 
 
-def _box_ring(rng: np.random.Generator, h_max: float, max_tilt_rad: float) -> tuple[Boxes, float]:
-    """A closed square ring of resting boxes around the origin (inner half size 1-1.5 m): each side 2-3 boxes,
-    0.5-1 m thick, overlapping, their yaw jittered by up to 0.1 rad, tops 0.6-1 times ``h_max`` (at least 0.1 m),
-    tilted no more than keeps a long box's top face at least half its height above the ground.
-    Returns the boxes and the ring's outer half size [m]."""
-    inner = rng.uniform(1.0, 1.5)
-    span = inner + 1.0  # each side runs past the corners (sides are at most 1 m thick)
+def _ring(rng: np.random.Generator, make, inner_m: tuple[float, float], half_depth_m: tuple[float, float],
+          segments: tuple[int, int] = (2, 4)) -> tuple[Boxes, float]:
+    """A closed square ring of boxes around the origin, so that every way out of it crosses one: inner half size
+    ``inner_m`` (uniform range) [m]; each side ``segments`` (range, high exclusive) boxes of radial half depth
+    ``half_depth_m`` (range, one per side), overlapping by 0.1 m and running past the corners, their yaw along the
+    side jittered by up to 0.1 rad. ``make(rng, xy, (half_along, half_depth), yaw, k) -> Boxes`` builds the k-th
+    box (its local x along the side). Returns the boxes and the ring's outer half size bound [m]."""
+    inner = rng.uniform(*inner_m)
+    outer = inner + 2.0 * half_depth_m[1]
     parts = []
     for side in range(4):
         normal = np.array([np.cos(side * np.pi / 2), np.sin(side * np.pi / 2)])
         tangent = np.array([-normal[1], normal[0]])
-        thick = rng.uniform(0.25, 0.5)
-        k = int(rng.integers(2, 4))
-        cuts = np.concatenate([[-span], np.sort(rng.uniform(-0.6 * span, 0.6 * span, k - 1)), [span]])
+        depth = rng.uniform(*half_depth_m)
+        k = int(rng.integers(*segments))
+        cuts = np.concatenate([[-outer], np.sort(rng.uniform(-0.6 * outer, 0.6 * outer, k - 1)), [outer]])
         for a, b in zip(cuts[:-1], cuts[1:]):
-            xy = normal * (inner + thick) + tangent * 0.5 * (a + b)
-            half_t = 0.5 * (b - a) + 0.05  # 0.1 m of overlap with the neighbour
-            yaw = side * np.pi / 2 + np.pi / 2 + rng.uniform(-0.1, 0.1)  # local x along the side
-            top = max(0.1, h_max * rng.uniform(0.6, 1.0))
-            tilt = min(max_tilt_rad, 0.25 * top / half_t)  # a long box's low end stays >= half its height up
-            parts.append(_resting_box(rng, xy, (half_t, thick), yaw, top, tilt))
-    return Boxes.concat(parts), inner + 1.0
+            xy = normal * (inner + depth) + tangent * 0.5 * (a + b)
+            yaw = side * np.pi / 2 + np.pi / 2 + rng.uniform(-0.1, 0.1)
+            parts.append(make(rng, xy, (0.5 * (b - a) + 0.05, depth), yaw, len(parts)))
+    return Boxes.concat(parts), outer
 
 
 def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1,
@@ -371,8 +367,13 @@ def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
         top = max(0.1, h_max * rng.uniform(0.6, 1.0))
         return _resting_box(rng, xy, rng.uniform(0.2, 0.8, 2), rng.uniform(0, np.pi), top, max_tilt_rad)
 
+    def ring_box(rng: np.random.Generator, xy: np.ndarray, half: tuple[float, float], yaw: float, k: int) -> Boxes:
+        top = max(0.1, h_max * rng.uniform(0.6, 1.0))
+        tilt = min(max_tilt_rad, 0.25 * top / half[0])  # a long box's low end stays >= half its height up
+        return _resting_box(rng, xy, half, yaw, top, tilt)
+
     rng = np.random.default_rng(seed)
-    ring, outer = _box_ring(rng, h_max, max_tilt_rad)
+    ring, outer = _ring(rng, ring_box, (1.0, 1.5), (0.25, 0.5))
     extra = _scatter(rng, int(rng.integers(2, 5)), min(g.half) * g.resolution - 0.2, propose, outer + 0.3, 0.3)
     boxes = Boxes.concat([ring, extra])
     lo, hi = boxes.aabb()
@@ -384,10 +385,14 @@ def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
 
 def boxes_crawl(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1,
                 supports: bool = False) -> Scene:
-    """Overhanging slabs (OVERHANG, 1-2.6 m x 0.8-2 m, random yaw) over flat ground around the start, to crawl under.
+    """Overhanging slabs (OVERHANG) over flat ground around the start, to crawl under: a closed square ring of
+    slabs 0.8-1.4 m deep (every way out of the start passes under one) and a few more (1-2.6 m x 0.8-2 m, random
+    yaw) scattered outside it.
 
     The lowest lower surface is ``clearance_m`` = 0.40 - 0.22 * difficulty [m] above the ground, the others up to
-    15 % higher. ``supports`` adds a thin leg (POLE) under each end of every slab.
+    15 % higher. ``supports`` adds a thin leg (POLE) under each end of every scattered slab (not the ring's: a leg
+    there would block the way under it). (Scattered slabs alone left straight paths out between them: the crawl
+    run passed 3 of 4 times on the 0.20 m row without crawling, ``quadwarp eval rows`` of run 20261213-072559.)
     """
     d, g = check_difficulty(difficulty), _grid(size_m, resolution)
     clearance = 0.40 - 0.22 * d
@@ -403,12 +408,22 @@ def boxes_crawl(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
         legs = Boxes.make(np.c_[xy + ends, np.full(2, c / 2)], [0.04, 0.04, c / 2], yaw, ObstacleType.POLE)
         return Boxes.concat([slab, legs])
 
+    def ring_slab(rng: np.random.Generator, xy: np.ndarray, half: tuple[float, float], yaw: float, k: int) -> Boxes:
+        c = clearance * (rng.uniform(1.0, 1.15) if k else 1.0)
+        thick = rng.uniform(0.05, 0.15)
+        return Boxes.make([*xy, c + thick], [*half, thick], yaw, ObstacleType.OVERHANG)
+
     rng = np.random.default_rng(seed)
-    boxes = _scatter(rng, int(rng.integers(7, 13)), min(g.half) * g.resolution - 0.2, propose, CRAWL_KEEP_OUT_M, 0.2)
+    ring, outer = _ring(rng, ring_slab, (0.8, 1.2), (0.4, 0.7), segments=(1, 3))
+    extra = _scatter(rng, int(rng.integers(2, 5)), min(g.half) * g.resolution - 0.2, lambda r, xy, k: propose(
+        r, xy, k + len(ring)), outer + 0.3, 0.2)
+    boxes = Boxes.concat([ring, extra])
     slabs = boxes.kind == ObstacleType.OVERHANG
-    lows = (boxes.aabb()[0][:, 2])[slabs]
+    lo, hi = boxes.aabb()
+    clear = float(min(rect_point_distance(np.r_[lo[i, :2], hi[i, :2]], np.zeros(2))[0] for i in range(len(boxes))))
     return _tile("boxes_crawl", d, seed, g, np.zeros(g.di.shape), boxes, clearance_m=clearance,
-                 clearances_m=lows, num_boxes=int(slabs.sum()), supports=supports, spawn_clear_m=CRAWL_KEEP_OUT_M)
+                 clearances_m=lo[slabs, 2], num_boxes=int(slabs.sum()), num_ring_boxes=len(ring), supports=supports,
+                 ring_half_size_m=outer, spawn_clear_m=clear)
 
 
 # navigation terrain --------------------------------------------------------------------------------
