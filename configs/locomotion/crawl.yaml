@@ -1,5 +1,6 @@
 # Crawl under overhangs (paper III-C crawling specialist): boxes_crawl tiles whose curriculum rows lower the
-# overhang's lower surface, clearance_m = 0.40 - 0.22 * difficulty (row 0: 0.40 m .. last row: 0.18 m; Table III 0.20 m).
+# overhang's lower surface, clearance_m = 0.40 - 0.22 * difficulty (row 0: 0.40 m .. last row: 0.18 m; Table III 0.20 m);
+# a ring of slabs closes the start in, so that no way out of it avoids crawling.
 # No base-height target (the robot must duck), a lower fall height, forward-biased commands.
 # Train: quadwarp train configs/locomotion/crawl.yaml [KEY=VALUE ...]; evaluate: quadwarp eval skills RUN_DIR --skill crawl
 env:
