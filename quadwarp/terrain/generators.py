@@ -328,6 +328,13 @@ def _resting_box(rng: np.random.Generator, xy, half_xy, yaw: float, top: float, 
     return Boxes.make([*xy, cz], [*half_xy, hz], kind=kind, quat=q)
 
 
+def _clear_radius(lo: np.ndarray, hi: np.ndarray) -> float:
+    """Distance [m] from the origin to the nearest of the box bounds ``lo``, ``hi`` (M, >= 2) in XY."""
+    dx = np.maximum(np.maximum(lo[:, 0], -hi[:, 0]), 0.0)
+    dy = np.maximum(np.maximum(lo[:, 1], -hi[:, 1]), 0.0)
+    return float(np.hypot(dx, dy).min())
+
+
 def _ring(rng: np.random.Generator, make, inner_m: tuple[float, float], half_depth_m: tuple[float, float],
           segments: tuple[int, int] = (2, 4)) -> tuple[Boxes, float]:
     """A closed square ring of boxes around the origin, so that every way out of it crosses one: inner half size
@@ -377,7 +384,7 @@ def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
     extra = _scatter(rng, int(rng.integers(2, 5)), min(g.half) * g.resolution - 0.2, propose, outer + 0.3, 0.3)
     boxes = Boxes.concat([ring, extra])
     lo, hi = boxes.aabb()
-    clear = float(min(rect_point_distance(np.r_[lo[i, :2], hi[i, :2]], np.zeros(2))[0] for i in range(len(boxes))))
+    clear = _clear_radius(lo, hi)
     return _tile("boxes_climb", d, seed, g, np.zeros(g.di.shape), boxes, block_height_m=h_max,
                  spawn_clear_m=clear, block_heights_m=hi[:, 2], num_boxes=len(boxes), num_ring_boxes=len(ring),
                  ring_half_size_m=outer, max_tilt_rad=max_tilt_rad)
@@ -420,7 +427,7 @@ def boxes_crawl(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
     boxes = Boxes.concat([ring, extra])
     slabs = boxes.kind == ObstacleType.OVERHANG
     lo, hi = boxes.aabb()
-    clear = float(min(rect_point_distance(np.r_[lo[i, :2], hi[i, :2]], np.zeros(2))[0] for i in range(len(boxes))))
+    clear = _clear_radius(lo, hi)
     return _tile("boxes_crawl", d, seed, g, np.zeros(g.di.shape), boxes, clearance_m=clearance,
                  clearances_m=lo[slabs, 2], num_boxes=int(slabs.sum()), num_ring_boxes=len(ring), supports=supports,
                  ring_half_size_m=outer, spawn_clear_m=clear)
