@@ -23,6 +23,9 @@ Fairness choices:
   ppo.model.obs_norm_eps_on=std`` here (other values: the summary says they are not like for like).
 * Minibatches: rsl_rl splits the rollout into minibatches once per update and reuses the split every epoch, ours by
   default draws a new one each epoch, so ours runs with ``ppo.shuffle_each_epoch=false`` here.
+* Time-outs: rsl_rl adds ``gamma * V(s_t)`` to a timed-out step's reward and ends the return there, ours by default
+  bootstraps from the value of the episode's final observation, so ours runs with ``ppo.timeout_bootstrap=current``
+  here (added 2026-12-13, after the exact-KL runs at three seeds still learned ~7 % less; earlier runs had "next").
 * Curves are computed identically for both: per iteration, the mean return / length of the episodes that end
   in it and the mean per-step reward (our trainer's bookkeeping; the adapter repeats it for rsl_rl), and each
   learner's own mean action std and learning rate at the end of the update.
@@ -131,6 +134,9 @@ def mismatches(p: PPOConfig) -> list[str]:
                    "not")
     if p.model.normalize_obs and p.model.obs_norm_eps_on != "std":
         out.append("rsl_rl's normalizer divides by std + eps, ours by sqrt(var + eps) (ppo.model.obs_norm_eps_on)")
+    if p.timeout_bootstrap != "current":
+        out.append("rsl_rl bootstraps a time-out with gamma * V(s_t) in its reward, ours with the value of the final "
+                   "observation (ppo.timeout_bootstrap)")
     if p.shuffle_each_epoch:
         out.append("rsl_rl splits the rollout into minibatches once per update, ours anew every epoch "
                    "(ppo.shuffle_each_epoch)")
@@ -384,8 +390,8 @@ def main(argv: list[str] | None = None) -> dict:
     out = Path(args.out) if args.out else REPO / "runs" / "compare_rsl_rl" / time.strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     overrides = ["ppo.model.use_map=false", "ppo.clip_grad_per_network=true", "ppo.model.obs_clip=0",
-                 "ppo.model.obs_norm_eps_on=std", "ppo.shuffle_each_epoch=false", "ppo.tensorboard=false",
-                 *args.overrides]
+                 "ppo.model.obs_norm_eps_on=std", "ppo.shuffle_each_epoch=false", "ppo.timeout_bootstrap=current",
+                 "ppo.tensorboard=false", *args.overrides]
 
     def fresh_cfg() -> TrainConfig:
         return resolve(args.config, overrides, args.num_envs, args.device)

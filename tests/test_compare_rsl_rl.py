@@ -150,10 +150,9 @@ def _fill_rsl_rl_storage(alg, batch) -> None:
     alg.compute_returns(last)
 
 
-def _ours_and_rsl_rl(tmp_path, n: int, t_len: int):
-    """Our trainer and rsl_rl 5.x's runner with the comparison's settings on toy envs of one seed (episodes of 1000
-    steps: no time-outs in these short runs, since rsl_rl bootstraps those with V(s_t) and ours with V of the final
-    state), rsl_rl's networks and normalizers a copy of ours. Returns (ours, vec env, runner)."""
+def _ours_and_rsl_rl(tmp_path, n: int, t_len: int, max_steps: int = 1000, timeout_bootstrap: str = "current"):
+    """Our trainer and rsl_rl 5.x's runner with the comparison's settings on toy envs of one seed (episodes of
+    ``max_steps``), rsl_rl's networks and normalizers a copy of ours. Returns (ours, vec env, runner)."""
     from rsl_rl.runners import OnPolicyRunner
 
     from quadwarp.learn.models import ModelConfig
@@ -165,10 +164,10 @@ def _ours_and_rsl_rl(tmp_path, n: int, t_len: int):
                         use_map=False)
     cfg = PPOConfig(run_root=str(tmp_path / "runs"), tensorboard=False, log_interval=1000, model=model,
                     shuffle_each_epoch=False, clip_grad_per_network=True, num_steps_per_env=t_len,
-                    num_mini_batches=4, num_learning_epochs=5)
-    assert compare.mismatches(cfg) == []
-    ours = PPOTrainer(ToyLocomotionEnv(num_envs=n, max_steps=1000), cfg)
-    vec = RslRlVecEnv(ToyLocomotionEnv(num_envs=n, max_steps=1000))
+                    num_mini_batches=4, num_learning_epochs=5, timeout_bootstrap=timeout_bootstrap)
+    assert (compare.mismatches(cfg) == []) == (timeout_bootstrap == "current")
+    ours = PPOTrainer(ToyLocomotionEnv(num_envs=n, max_steps=max_steps), cfg)
+    vec = RslRlVecEnv(ToyLocomotionEnv(num_envs=n, max_steps=max_steps))
     vec.env.set_seed(cfg.seed)  # as ours seeds its env
     runner = OnPolicyRunner(vec, compare.rsl_rl_train_cfg(cfg), log_dir=None, device="cpu")
     _copy_into_rsl_rl(ours, runner.alg)
@@ -228,14 +227,11 @@ def test_one_update_equals_rsl_rl_5(tmp_path, monkeypatch):
     assert ours.learning_rate != ours.cfg.learning_rate  # the rate did move
 
 
-def test_training_runs_in_lockstep_with_rsl_rl_5(tmp_path, monkeypatch):
-    """Six whole iterations (rollout, GAE, update, normalizers; Adam's state carried over) of ours and of rsl_rl's
-    runner, from the same weights on toy envs of one seed, with the same action noise (the global RNG reseeded at
-    each rollout's start: rsl_rl's update draws samples, ours does not) and minibatch splits: the same mean reward per
-    step every iteration, and the same networks at the end. Any difference between the two training loops would
-    show here as curves that part."""
-    n, t_len, iters = 64, 8, 6
-    ours, vec, runner = _ours_and_rsl_rl(tmp_path, n, t_len)
+def _lockstep(tmp_path, monkeypatch, max_steps: int = 1000, timeout_bootstrap: str = "current", iters: int = 6):
+    """Whole iterations of ours and of rsl_rl's runner from the same weights, noise and minibatch splits; returns
+    (ours' rewards per step, rsl_rl's, our trainer, rsl_rl's algorithm, our last rollout)."""
+    n, t_len = 64, 8
+    ours, vec, runner = _ours_and_rsl_rl(tmp_path, n, t_len, max_steps, timeout_bootstrap)
     alg = runner.alg
     perms = [torch.randperm(n * t_len, generator=torch.Generator().manual_seed(i)) for i in range(iters)]
     real_randperm = torch.randperm
@@ -251,7 +247,6 @@ def test_training_runs_in_lockstep_with_rsl_rl_5(tmp_path, monkeypatch):
         batch, stats = ours.collect()
         ours_rewards.append(stats["mean_step_reward"])
         ours.update(batch)
-    assert batch["next", "terminated"].any() and not batch["next", "truncated"].any()
 
     monkeypatch.setattr(torch, "randperm", serve([_rsl_rl_perm(p, n, t_len) for p in perms]))
     steps, act = [0], alg.act
@@ -267,10 +262,32 @@ def test_training_runs_in_lockstep_with_rsl_rl_5(tmp_path, monkeypatch):
     monkeypatch.setattr(runner.logger, "log", lambda *a, **k: rsl_rewards.append(vec.pop_stats()["mean_step_reward"]))
     runner.learn(iters)
     monkeypatch.setattr(torch, "randperm", real_randperm)
+    return ours_rewards, rsl_rewards, ours, alg, batch
 
+
+def test_training_runs_in_lockstep_with_rsl_rl_5(tmp_path, monkeypatch):
+    """Six whole iterations (rollout, GAE, update, normalizers; Adam's state carried over) of ours and of rsl_rl's
+    runner, from the same weights on toy envs of one seed, with the same action noise (the global RNG reseeded at
+    each rollout's start: rsl_rl's update draws samples, ours does not) and minibatch splits: the same mean reward per
+    step every iteration, and the same networks at the end. Any difference between the two training loops would
+    show here as curves that part."""
+    ours_rewards, rsl_rewards, ours, alg, batch = _lockstep(tmp_path, monkeypatch)
+    assert batch["next", "terminated"].any() and not batch["next", "truncated"].any()
     assert rsl_rewards == pytest.approx(ours_rewards, abs=1e-5)
     assert len(set(round(r, 4) for r in ours_rewards)) > 1  # the policy changed between rollouts
     _assert_same_networks(ours, alg)
+
+
+def test_lockstep_through_time_outs_needs_rsl_rl_bootstrap(tmp_path, monkeypatch):
+    """Episodes of 5 steps (a time-out in every 8-step rollout): with ``ppo.timeout_bootstrap=current`` ours still
+    trains step for step as rsl_rl does; with "next" (the value of the final observation) the networks part."""
+    ours_rewards, rsl_rewards, ours, alg, batch = _lockstep(tmp_path, monkeypatch, max_steps=5)
+    assert batch["next", "truncated"].any()
+    assert rsl_rewards == pytest.approx(ours_rewards, abs=1e-5)
+    _assert_same_networks(ours, alg)
+    _, _, ours_next, alg_next, _ = _lockstep(tmp_path / "next", monkeypatch, max_steps=5, timeout_bootstrap="next")
+    with pytest.raises(AssertionError):
+        _assert_same_networks(ours_next, alg_next)
 
 
 def _load_script():

@@ -15,7 +15,8 @@ from torchrl.envs.utils import check_env_specs
 from quadwarp.config import ConfigError, config_help, field_docs, load_config, save_config, to_dict
 from quadwarp.learn.models import ActorCritic, MapEncoder, ModelConfig
 from quadwarp.learn.normalizer import RunningNormalizer
-from quadwarp.learn.ppo import PPOConfig, PPOTrainer, adapt_learning_rate, grad_clip_groups, load_policy
+from quadwarp.learn.ppo import (PPOConfig, PPOTrainer, adapt_learning_rate, bootstrap_timeouts_with_current_value_,
+                                grad_clip_groups, load_policy)
 from quadwarp.learn.toy_env import ToyLocomotionEnv
 
 SMALL_MODEL = dict(actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], map_channels=[8, 16], map_features=16)
@@ -208,6 +209,20 @@ def test_kl_adaptive_learning_rate_direction():
     assert adapt_learning_rate(1e-3, 0.0, cfg) == 1e-3
     assert adapt_learning_rate(cfg.min_lr, 1.0, cfg) == cfg.min_lr
     assert adapt_learning_rate(cfg.max_lr, 1e-6, cfg) == cfg.max_lr
+
+
+def test_timeout_bootstrap_current_adds_the_step_value_to_truncated_rewards(tmp_path):
+    with pytest.raises(ValueError, match="timeout_bootstrap must be"):
+        PPOTrainer(ToyLocomotionEnv(4), small_cfg(tmp_path, timeout_bootstrap="V(s)"))
+    trainer = PPOTrainer(ToyLocomotionEnv(4, max_steps=3), small_cfg(tmp_path, num_steps_per_env=4))
+    batch, _ = trainer.collect()
+    trunc = batch["next", "truncated"].clone()
+    assert trunc.any() and not batch["next", "terminated"][trunc].any()
+    reward, term = batch["next", "reward"].clone(), batch["next", "terminated"].clone()
+    value = trainer.model.critic(batch.clone())["state_value"]
+    bootstrap_timeouts_with_current_value_(batch, trainer.model.critic, 0.9)
+    torch.testing.assert_close(batch["next", "reward"], reward + 0.9 * value * trunc.float())
+    assert torch.equal(batch["next", "terminated"], term | trunc)
 
 
 def test_trainer_lr_follows_a_fake_kl(tmp_path, monkeypatch):

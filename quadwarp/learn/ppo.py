@@ -90,6 +90,10 @@ class PPOConfig:
     auto_reset_env: bool = False
     """Set if the env resets itself on done, so ("next", obs) after a truncation is already the new episode's:
     truncated episodes then bootstrap from the last valid value."""
+    timeout_bootstrap: str = "next"
+    """How a truncated (timed-out) step is bootstrapped: "next", by the value of the episode's final observation
+    (TorchRL's GAE); "current", as rsl_rl does, by adding gamma * V(s_t) of the step's own observation to its reward
+    and ending the return there (the rsl_rl comparison uses it, so that the two losses see the same targets)."""
     log_interval: int = 1
     """Print a log line every this many iterations (metrics.csv gets every one)."""
     tensorboard: bool = True
@@ -113,6 +117,16 @@ class PPOConfig:
     cuDNN autotuning for the fixed minibatch shapes. Process-wide settings."""
     model: ModelConfig = field(default_factory=ModelConfig)
     """Actor and critic networks."""
+
+
+def bootstrap_timeouts_with_current_value_(batch: TensorDictBase, critic, gamma: float) -> None:
+    """rsl_rl's time-out bootstrap, in place on a rollout [N, T]: the reward of every truncated step gains
+    ``gamma * V(s_t)`` (``critic`` on the step's own observation) and the step counts as terminated, so GAE takes no
+    value of the next observation there."""
+    trunc = batch.get(("next", "truncated"))
+    value = critic(batch.select(*critic.in_keys)).get("state_value")
+    batch.set(("next", "reward"), batch.get(("next", "reward")) + gamma * value * trunc.to(value.dtype))
+    batch.set(("next", "terminated"), batch.get(("next", "terminated")) | trunc)
 
 
 def new_run_dir(cfg: PPOConfig) -> Path:
@@ -183,6 +197,8 @@ class PPOTrainer:
         self.device = resolve_device(cfg.device)
         if env.device is not None and torch.device(env.device) != self.device:
             raise ValueError(f"the env runs on {env.device} but cfg.device is {self.device}: use the same device")
+        if cfg.timeout_bootstrap not in ("next", "current"):
+            raise ValueError(f"ppo.timeout_bootstrap must be 'next' or 'current', got {cfg.timeout_bootstrap!r}")
         torch.manual_seed(cfg.seed)  # same initial networks on every rank
         self.model = ActorCritic.from_env(env, cfg.model).to(self.device)
         if self.world_size > 1:
@@ -294,6 +310,8 @@ class PPOTrainer:
         cfg = self.cfg
         self.model.train()
         with torch.no_grad():
+            if cfg.timeout_bootstrap == "current":
+                bootstrap_timeouts_with_current_value_(batch, self.model.critic, cfg.gamma)
             self.gae(batch)
             if cfg.normalize_advantage:
                 adv = batch.get("advantage")
