@@ -1,7 +1,8 @@
 # Climb onto and across high blocks (paper III-C climbing specialist): enclosure and boxes_climb tiles whose
 # curriculum rows raise the upper surface, top height 0.1 + 0.4 * difficulty (0.6-1 times that; last row 0.5 m;
-# Table III 0.45 m); both tiles close the start in (a wall, a ring of boxes). No base-height target and softer vertical-velocity / tilt penalties (climbing needs both);
-# forward-biased commands with some backward ones (Climb-Back).
+# Table III 0.45 m); both tiles close the start in (a wall, a ring of boxes). No base-height target and softer
+# vertical-velocity / tilt penalties (climbing needs both); forward-biased commands with some backward ones
+# (Climb-Back).
 # Train: quadwarp train configs/locomotion/climb.yaml [KEY=VALUE ...]; evaluate: quadwarp eval skills RUN_DIR --skill climb
 env:
   num_envs: 4096
