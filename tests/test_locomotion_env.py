@@ -92,6 +92,19 @@ def test_feet_air_time_rewards_touchdowns_only_when_commanded():
     torch.testing.assert_close(R.feet_air_time(env, threshold=0.5), torch.tensor([0.2 - 0.3, 0.0]))
 
 
+def test_height_map_is_relative_to_the_base_and_floored_when_asked():
+    from quadwarp.envs.observations import height_map
+
+    m = torch.zeros(2, 3, 4, 2)
+    m[0, :, 1, :] = -1.0  # a 1 m pit under two cells of world 0
+    m[1] = -9.0  # world 1 outside the height field (void)
+    env = SimpleNamespace(map_delayed=m, base_pos_w=torch.tensor([[0.0, 0.0, 0.3], [0.0, 0.0, 0.3]]))
+    torch.testing.assert_close(height_map(env), m - 0.3)
+    env.map_floor_m = -0.6
+    out = height_map(env)
+    assert out[0, :, 1].eq(-0.6).all() and out[0, :, 0].eq(-0.3).all() and out[1].eq(-0.6).all()
+
+
 def test_quaternion_helpers():
     yaw = torch.tensor([0.3, -2.0])
     q = torch.stack([torch.zeros(2), torch.zeros(2), torch.sin(yaw / 2), torch.cos(yaw / 2)], 1)

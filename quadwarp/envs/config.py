@@ -175,6 +175,10 @@ class MapConfig:
     """Layers, 1 + 2N."""
     box_cell_m: float = 1.0
     """Grid cell for bucketing the scene's boxes on the device [m]."""
+    floor_m: float | None = None
+    """Map heights more than this far below the base (negative [m], e.g. -0.6: 0.3 m under a standing robot's
+    ground) read as this, so every pit deeper than that looks alike (a leap policy trained on shallow pits then sees
+    deep ones as it saw those); None: as measured."""
     source: str = "ground_truth"
     """What feeds the map observation: "ground_truth" (the scene's exact layers) or "compressor" (simulated LiDAR ->
     occupancy -> terrain compressor, ``quadwarp.envs.perceived_map``; needs a 20 x 10 map at 0.1 m)."""

@@ -177,6 +177,9 @@ class LocomotionEnv(EnvBase):
         self.action_buffer = DelayBuffer(max_motor // dec + 2, n, (nj,), device=dev)
         self.map_buffer = DelayBuffer(max_map + 1, n, tuple(self.map.shape[1:]), device=dev)
         self.map_delayed = self.map_buffer.out
+        if cfg.map.floor_m is not None and not cfg.map.floor_m < 0:
+            raise ValueError(f"env.map.floor_m must be negative (below the base) or null, got {cfg.map.floor_m}")
+        self.map_floor_m = cfg.map.floor_m
         if dr.enabled:
             sim.set_base_mass_offset(self._uniform(n, dr.added_base_mass_kg))
             sim.set_friction(list(feet), self._uniform(n, dr.friction))

@@ -73,8 +73,11 @@ def last_action(env) -> torch.Tensor:
 
 
 def height_map(env) -> torch.Tensor:
-    """Delayed multi-layer elevation map, heights relative to the current base z [m]. Shape: (N, L, nx, ny)."""
-    return env.map_delayed - env.base_pos_w[:, 2, None, None, None]
+    """Delayed multi-layer elevation map, heights relative to the current base z [m], floored at ``env.map_floor_m``
+    when that is set (not None). Shape: (N, L, nx, ny)."""
+    rel = env.map_delayed - env.base_pos_w[:, 2, None, None, None]
+    floor = getattr(env, "map_floor_m", None)
+    return rel if floor is None else rel.clamp(min=floor)
 
 
 POLICY_TERMS = (base_ang_vel, projected_gravity, velocity_command, joint_pos_rel, joint_vel, last_action)
