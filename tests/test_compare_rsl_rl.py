@@ -150,9 +150,11 @@ def _fill_rsl_rl_storage(alg, batch) -> None:
     alg.compute_returns(last)
 
 
-def _ours_and_rsl_rl(tmp_path, n: int, t_len: int, max_steps: int = 1000, timeout_bootstrap: str = "current"):
+def _ours_and_rsl_rl(tmp_path, n: int, t_len: int, max_steps: int = 1000, timeout_bootstrap: str = "current",
+                     make_env=None):
     """Our trainer and rsl_rl 5.x's runner with the comparison's settings on toy envs of one seed (episodes of
-    ``max_steps``), rsl_rl's networks and normalizers a copy of ours. Returns (ours, vec env, runner)."""
+    ``max_steps``; ``make_env()``: another env, one for each), rsl_rl's networks and normalizers a copy of ours.
+    Returns (ours, vec env, runner)."""
     from rsl_rl.runners import OnPolicyRunner
 
     from quadwarp.learn.models import ModelConfig
@@ -166,8 +168,9 @@ def _ours_and_rsl_rl(tmp_path, n: int, t_len: int, max_steps: int = 1000, timeou
                     shuffle_each_epoch=False, clip_grad_per_network=True, num_steps_per_env=t_len,
                     num_mini_batches=4, num_learning_epochs=5, timeout_bootstrap=timeout_bootstrap)
     assert (compare.mismatches(cfg) == []) == (timeout_bootstrap == "current")
-    ours = PPOTrainer(ToyLocomotionEnv(num_envs=n, max_steps=max_steps), cfg)
-    vec = RslRlVecEnv(ToyLocomotionEnv(num_envs=n, max_steps=max_steps))
+    make_env = make_env or (lambda: ToyLocomotionEnv(num_envs=n, max_steps=max_steps))
+    ours = PPOTrainer(make_env(), cfg)
+    vec = RslRlVecEnv(make_env())
     vec.env.set_seed(cfg.seed)  # as ours seeds its env
     runner = OnPolicyRunner(vec, compare.rsl_rl_train_cfg(cfg), log_dir=None, device="cpu")
     _copy_into_rsl_rl(ours, runner.alg)
@@ -227,11 +230,12 @@ def test_one_update_equals_rsl_rl_5(tmp_path, monkeypatch):
     assert ours.learning_rate != ours.cfg.learning_rate  # the rate did move
 
 
-def _lockstep(tmp_path, monkeypatch, max_steps: int = 1000, timeout_bootstrap: str = "current", iters: int = 6):
+def _lockstep(tmp_path, monkeypatch, max_steps: int = 1000, timeout_bootstrap: str = "current", iters: int = 6,
+              n: int = 64, make_env=None):
     """Whole iterations of ours and of rsl_rl's runner from the same weights, noise and minibatch splits; returns
     (ours' rewards per step, rsl_rl's, our trainer, rsl_rl's algorithm, our last rollout)."""
-    n, t_len = 64, 8
-    ours, vec, runner = _ours_and_rsl_rl(tmp_path, n, t_len, max_steps, timeout_bootstrap)
+    t_len = 8
+    ours, vec, runner = _ours_and_rsl_rl(tmp_path, n, t_len, max_steps, timeout_bootstrap, make_env)
     alg = runner.alg
     perms = [torch.randperm(n * t_len, generator=torch.Generator().manual_seed(i)) for i in range(iters)]
     real_randperm = torch.randperm
@@ -288,6 +292,25 @@ def test_lockstep_through_time_outs_needs_rsl_rl_bootstrap(tmp_path, monkeypatch
     _, _, ours_next, alg_next, _ = _lockstep(tmp_path / "next", monkeypatch, max_steps=5, timeout_bootstrap="next")
     with pytest.raises(AssertionError):
         _assert_same_networks(ours_next, alg_next)
+
+
+@pytest.mark.slow
+def test_first_iteration_on_newton_equals_rsl_rl_5(tmp_path, monkeypatch):
+    """The Newton walk env (8 robots, CPU): one whole iteration of each from the same weights and noise gives the
+    same rollout reward and the same networks, so the env's observations, rewards and dones reach both learners
+    alike. (Later iterations part slowly: the update's float rounding, ~3e-8 in the weights, grows through the
+    contact physics; on 2026-12-13 three iterations ended ~1e-2 apart, so only one is compared.)"""
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.train import resolve
+
+    def make_env():
+        cfg = resolve(REPO / "configs" / "locomotion" / "walk.yaml", ["env.terrain.rows=2",
+                      "env.terrain.cols_per_kind=1"], num_envs=8, device="cpu")
+        return LocomotionEnv(cfg.env)
+
+    ours_rewards, rsl_rewards, ours, alg, batch = _lockstep(tmp_path, monkeypatch, iters=1, n=8, make_env=make_env)
+    assert rsl_rewards == pytest.approx(ours_rewards, abs=1e-7) and ours_rewards[0] != 0.0
+    _assert_same_networks(ours, alg)
 
 
 def _load_script():
