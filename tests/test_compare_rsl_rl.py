@@ -62,8 +62,6 @@ def test_adapter_terminations_are_not_time_outs_and_map_flattens():
 
 
 def test_compare_script_end_to_end(tmp_path):
-    spec = importlib.util.spec_from_file_location("compare_rsl_rl", SCRIPT)
-    assert spec is not None
     out = tmp_path / "cmp"
     cmd = [sys.executable, str(SCRIPT), "--toy", "--env-steps", "1500", "--num-envs", "16", "--device", "cpu",
            "--out", str(out), "--eval-steps", "40", "ppo.num_steps_per_env=16", "ppo.model.actor_hidden_dims=[64,64]",
