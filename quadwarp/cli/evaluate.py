@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from .common import positive_float, positive_int
 
@@ -61,10 +62,13 @@ def register(sub) -> None:
     r.set_defaults(run=run_rows)
 
 
+def _report_dir(args: argparse.Namespace, ckpt: Path, name: str) -> Path:
+    """--out, else ``name`` inside the run folder given, or next to the checkpoint file."""
+    return Path(args.out) if args.out else (Path(args.path) if Path(args.path).is_dir() else ckpt.parent) / name
+
+
 def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """Evaluate, print the JSON, write the report."""
-    from pathlib import Path
-
     from ..eval.skills import evaluate_skills, resolve_checkpoint, skill_list, write_report
 
     skills = skill_list(args.skill)
@@ -72,23 +76,19 @@ def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     params = {s: list(args.params) for s in skills} if args.params else None
     result = evaluate_skills(ckpt, skills, args.trials, args.device, args.seed, args.speed, args.time_limit,
                              params, not args.no_domain_rand, args.overrides, args.record)
-    out = Path(args.out) if args.out else (Path(args.path) if Path(args.path).is_dir() else ckpt.parent) / "eval_skills"
-    result["report"] = {k: str(v) for k, v in write_report(result, out).items()}
+    result["report"] = {k: str(v) for k, v in write_report(result, _report_dir(args, ckpt, "eval_skills")).items()}
     print(json.dumps(result))
     return 0
 
 
 def run_rows(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """Probe the curriculum rows, print the JSON, write the report."""
-    from pathlib import Path
-
     from ..eval.rows import evaluate_rows, write_rows_report
     from ..eval.skills import resolve_checkpoint
 
     ckpt, _ = resolve_checkpoint(args.path)
     result = evaluate_rows(ckpt, args.per_row, args.device, args.seed, args.speed, args.time, args.domain_rand,
                            args.overrides, args.config)
-    out = Path(args.out) if args.out else (Path(args.path) if Path(args.path).is_dir() else ckpt.parent) / "eval_rows"
-    result["report"] = {k: str(v) for k, v in write_rows_report(result, out).items()}
+    result["report"] = {k: str(v) for k, v in write_rows_report(result, _report_dir(args, ckpt, "eval_rows")).items()}
     print(json.dumps(result))
     return 0

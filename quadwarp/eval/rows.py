@@ -9,7 +9,6 @@ the question a stalled terrain level asks: does the policy fail at a row (and ho
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -34,13 +33,13 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
     cfg_path = Path(config) if config is not None else cfg_path
-    base = resolve(cfg_path, list(overrides or []))
-    rows = int(base.env.terrain.rows)
-    if not base.env.terrain.kinds:
-        raise ValueError("eval rows needs a curriculum terrain (env.terrain.kinds is empty)")
     cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}", "env.curriculum.enabled=true",
                              "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
-                  num_envs=rows * per_row, device=device)
+                  device=device)
+    if not cfg.env.terrain.kinds:
+        raise ValueError("eval rows needs a curriculum terrain (env.terrain.kinds is empty)")
+    rows = int(cfg.env.terrain.rows)
+    cfg.env.num_envs = rows * per_row
     env = LocomotionEnv(cfg.env)
     row_of = torch.arange(rows, device=env.device).repeat_interleave(per_row)
     env.terrain_level.copy_(row_of)
@@ -93,17 +92,16 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
 
 def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     """Write rows.json, rows.md (a table) and rows.png (pass and stop rates per row) into ``out``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / "rows.json", "md": out / "rows.md", "png": out / "rows.png"}
-    paths["json"].write_text(json.dumps(result, indent=2) + "\n")
+    from .skills import failures_text, start_report
+
+    paths = start_report(result, out, "rows")
     lines = ["# Curriculum rows", "", f"checkpoint `{result['checkpoint']}`, terrain {', '.join(result['kinds'])}, "
              f"{result['per_row']} robots a row, {result['speed_mps']} m/s straight ahead for {result['time_s']:.1f} s, "
              f"passed = beyond {result['pass_distance_m']:.1f} m, seed {result['seed']}, device {result['device']}", "",
              "| row | difficulty | passed | stopped | reach [m] | failures | passed by kind |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in result["results"]:
-        fails = ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())) or "-"
+        fails = failures_text(r["failures"])
         kinds = ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in r["by_kind"].items())
         lines.append(f"| {r['row']} | {r['difficulty']:.2f} | {r['passed']}/{r['trials']} | {r['stopped']} | "
                      f"{r['mean_reach_m']:.2f} | {fails} | {kinds} |")

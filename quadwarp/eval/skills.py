@@ -329,12 +329,24 @@ def _boxes_in_physics(env) -> bool:
     return bool(getattr(env.sim, "boxes_in_physics", False))
 
 
-def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
-    """Write skills.json, skills.md (a table per skill) and skills.png (success vs parameter) into ``out``."""
+def start_report(result: dict[str, Any], out: str | Path, stem: str) -> dict[str, Path]:
+    """Create the report folder ``out``, write ``result`` as ``<stem>.json`` there; returns the paths of the report's
+    json, md and png files."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / "skills.json", "md": out / "skills.md", "png": out / "skills.png"}
+    paths = {ext: out / f"{stem}.{ext}" for ext in ("json", "md", "png")}
     paths["json"].write_text(json.dumps(result, indent=2) + "\n")
+    return paths
+
+
+def failures_text(failures: dict[str, int]) -> str:
+    """A failures count dict as a table cell: "terminated (trunk contact) 2, timeout 3", "-" for none."""
+    return ", ".join(f"{k} {v}" for k, v in sorted(failures.items())) or "-"
+
+
+def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
+    """Write skills.json, skills.md (a table per skill) and skills.png (success vs parameter) into ``out``."""
+    paths = start_report(result, out, "skills")
     lines = ["# Skill evaluation", "", f"checkpoint `{result['checkpoint']}`, {result['trials']} trials per "
              f"parameter, seed {result['seed']}, {result['speed_mps']} m/s, time limit {result['time_limit_s']} s, "
              f"domain randomization {'on' if result['domain_rand'] else 'off'}, device {result['device']}", ""]
@@ -345,7 +357,7 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
                   f"| {entry['param_name']} | success | rate | mean time [s] | reach [m] | failures |",
                   "| --- | --- | --- | --- | --- | --- |"]
         for r in entry["results"]:
-            fails = ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())) or "-"
+            fails = failures_text(r["failures"])
             t = "-" if r["mean_time_s"] is None else f"{r['mean_time_s']:.2f}"
             reach = r.get("mean_reach_m")
             lines.append(f"| {r['param']:.2f} | {r['successes']}/{r['trials']} | {r['success_rate']:.2f} | {t} | "
