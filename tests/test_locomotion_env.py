@@ -288,9 +288,27 @@ def test_curriculum_rows_and_rng_survive_a_checkpoint(tmp_path):
     b.reset()  # what the trainer's first rollout after --resume does: every world respawns on its own row
     assert b.terrain_level.tolist() == [2, 1, 0, 2]
     torch.testing.assert_close(b.spawn_xy, b._tile_origins[b.terrain_level, b.terrain_col][:, :2])
+    # a run resumes after reward terms were added (an older checkpoint: one term fewer, no names)
+    a._last_episode_stats.copy_(torch.arange(1.0, 2 + len(a.reward_terms)))
+    older = {**a.state_dict(), "last_episode_stats": a._last_episode_stats[:-1].clone()}
+    del older["reward_term_names"]
+    b.load_state_dict(older)
+    assert b._last_episode_stats.abs().sum() == 0  # only logged: they start over
+    b.load_state_dict(a.state_dict())
+    torch.testing.assert_close(b._last_episode_stats, a._last_episode_stats)
     state["terrain_level"] = torch.zeros(3, dtype=torch.long)
     with pytest.raises(ValueError, match="3 worlds saved, this env has 4"):
         b.load_state_dict(state)
+
+
+def test_episode_stats_follow_reward_terms_by_name():
+    from quadwarp.envs.locomotion import _episode_stats_for
+
+    saved = torch.tensor([5.0, 1.0, 2.0, 3.0])
+    torch.testing.assert_close(_episode_stats_for(saved, ["a", "b", "c"], ["c", "new", "a"]),
+                               torch.tensor([5.0, 3.0, 0.0, 1.0]))
+    torch.testing.assert_close(_episode_stats_for(saved, None, ["x", "y", "z"]), saved)  # older, same size
+    torch.testing.assert_close(_episode_stats_for(saved, None, ["x", "y"]), torch.zeros(3))
 
 
 @pytest.mark.slow

@@ -40,6 +40,17 @@ from .rewards import REWARDS
 SHAPE_GROUPS = {"trunk": ("base",), "hip": ("FL_hip", "FR_hip", "RL_hip", "RR_hip")}
 
 
+def _episode_stats_for(saved: torch.Tensor, saved_names: list[str] | None, names: list[str]) -> torch.Tensor:
+    """Saved last-episode statistics (count, then one mean sum per reward term) laid out for this env's terms ``names``:
+    terms matched by name (a term added since the save reads 0), so a run resumes after its reward terms changed. A
+    checkpoint without names (older) is taken as is when its size fits, else its statistics start over (they are only
+    logged, and refresh at the next episode end)."""
+    if saved_names is None:
+        return saved if saved.numel() == 1 + len(names) else torch.zeros(1 + len(names), dtype=saved.dtype)
+    by_name = dict(zip(saved_names, saved[1:].tolist()))
+    return torch.tensor([saved[0].item()] + [by_name.get(k, 0.0) for k in names], dtype=saved.dtype)
+
+
 class LocomotionEnv(EnvBase):
     """N robots, batch_size [N]. Keys: action (N, 12); policy (N, 45), critic (N, 48), map (N, L, nx, ny) heights
     relative to the base [m]; reward (N, 1); done / terminated / truncated (N, 1).
@@ -264,7 +275,8 @@ class LocomotionEnv(EnvBase):
         """What a checkpoint keeps of the env (``PPOTrainer.save``): curriculum rows, the env's random generator, the
         NaN count and the last episode statistics. The worlds themselves restart their episodes on resume."""
         return {"terrain_level": self.terrain_level.cpu(), "rng": self.rng.get_state(),
-                "nan_count": self._nan_count.cpu(), "last_episode_stats": self._last_episode_stats.cpu()}
+                "nan_count": self._nan_count.cpu(), "last_episode_stats": self._last_episode_stats.cpu(),
+                "reward_term_names": list(self.reward_terms)}
 
     def load_state_dict(self, state: dict, *args, **kwargs) -> None:
         """Restore :meth:`state_dict` (same number of worlds); the next reset spawns every world on its restored row."""
@@ -274,7 +286,8 @@ class LocomotionEnv(EnvBase):
         self.terrain_level.copy_(level)
         self.rng.set_state(state["rng"])
         self._nan_count.copy_(torch.as_tensor(state["nan_count"]))
-        self._last_episode_stats.copy_(torch.as_tensor(state["last_episode_stats"]))
+        self._last_episode_stats.copy_(_episode_stats_for(
+            torch.as_tensor(state["last_episode_stats"]), state.get("reward_term_names"), list(self.reward_terms)))
         self.episode_length.zero_()  # the reset that follows moves no world on the curriculum
 
     @property
