@@ -301,6 +301,24 @@ def test_curriculum_rows_and_rng_survive_a_checkpoint(tmp_path):
         b.load_state_dict(state)
 
 
+@pytest.mark.slow
+def test_contact_terminations_follow_the_config_groups():
+    """A pressed trunk ends the episode with the default groups, not with none (climb.yaml); a wrong group name is
+    an error naming it."""
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.train import resolve
+
+    base = ["env.num_envs=2", "env.terrain.rows=2", "env.terrain.cols_per_kind=1", "env.terrain.kinds=[flat]"]
+    for groups, ends in (("[trunk,thigh]", True), ("[]", False)):
+        env = LocomotionEnv(resolve(WALK, base + [f"env.terminations.contact_groups={groups}"], device="cpu").env)
+        env.reset()
+        env.contact_force_norm[0, env.shape_groups["trunk"]] = 50.0
+        env._terminations_rewards()
+        assert env.terminated.tolist() == [ends, False]
+    with pytest.raises(ValueError, match=r"contact_groups: unknown group\(s\) \['trnk'\]"):
+        LocomotionEnv(resolve(WALK, base + ["env.terminations.contact_groups=[trnk]"], device="cpu").env)
+
+
 def test_episode_stats_follow_reward_terms_by_name():
     from quadwarp.envs.locomotion import _episode_stats_for
 

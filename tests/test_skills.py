@@ -181,6 +181,15 @@ def test_skill_yaml_loads_with_its_terrain(name, kinds):
         assert first["gap_width_m"] <= 0.1 + 1e-6 and last[0]["gap_width_m"] >= 0.5
 
 
+def test_eval_config_always_terminates_on_the_trunk():
+    """A specialist trained without contact terminations is still failed for a trunk contact; the training config's
+    own terminating groups stay."""
+    cfg = S.eval_config(CONFIGS / "climb.yaml", 3, "cpu", 7, False, ["env.terminations.contact_groups=[]"])
+    assert cfg.env.terminations.contact_groups == ("trunk",)
+    assert cfg.env.num_envs == 3 and cfg.env.seed == 7 and not cfg.env.domain_rand.enabled
+    assert S.eval_config(CONFIGS / "crawl.yaml", 3, "cpu", 0).env.terminations.contact_groups == ("trunk", "thigh")
+
+
 def test_eval_cli_parses():
     from quadwarp.cli import build_parser
 

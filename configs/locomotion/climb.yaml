@@ -60,8 +60,10 @@ env:
 
   terminations:
     episode_length_s: 20.0
-    contact_groups: [trunk]  # thighs meet a block's edge on the way up: penalized (collision), not terminating,
-                             # as legged_gym does (terminate on the base, penalize thighs and calves)
+    contact_groups: []       # no contact ends an episode, as in Extreme Parkour (Cheng et al. 2024): contacts are
+                             # penalized (collision), falls end it. With the trunk terminating (to iteration 1462)
+                             # the run stopped in front of every block from 0.2 m on (eval rows, 2026-12-13);
+                             # eval skills still fails a trial on a trunk contact (ALWAYS_TERMINATING)
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12

@@ -111,7 +111,12 @@ class LocomotionEnv(EnvBase):
         self.shape_groups["calf"] = torch.as_tensor(calf, device=dev)
         self.shape_groups["foot"] = torch.as_tensor(feet, device=dev)
         self.feet_idx = self.shape_groups["foot"]
-        self._term_contact_idx = torch.cat([self.shape_groups[g] for g in cfg.terminations.contact_groups])
+        unknown = [g for g in cfg.terminations.contact_groups if g not in self.shape_groups]
+        if unknown:
+            raise ValueError(f"env.terminations.contact_groups: unknown group(s) {unknown}; "
+                             f"known: {sorted(self.shape_groups)}")
+        self._term_contact_idx = torch.cat([self.shape_groups[g] for g in cfg.terminations.contact_groups]
+                                           + [torch.zeros(0, dtype=torch.long, device=dev)])  # none: no contact ends
 
         # state tensors read by observation / reward terms (filled in _refresh_state)
         self.base_pos_w = sim.base_pos

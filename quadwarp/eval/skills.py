@@ -11,7 +11,8 @@ apart that the 1 m wide map never sees a neighbour's obstacle), and every trial 
 
 Success: the base gets ``CROSS_MARGIN_M`` beyond the obstacle's far side (climb-back: and then walks back at least
 ``BACK_DISTANCE_M`` over the backward phase) without a terminating contact or fall, staying in its lane, within the
-time limit. Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes"]``. Beside the
+time limit. Terminating contacts are those of the policy's training config plus the trunk's (``ALWAYS_TERMINATING``),
+so a specialist trained without contact terminations (climb.yaml) is still failed for landing on its belly. Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes"]``. Beside the
 success rate, ``mean_reach_m`` says how far the trials got: the furthest base x minus the obstacle's near side,
 averaged (negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress.
 """
@@ -77,6 +78,8 @@ BACK_TIME_S = 3.0
 """Climb-Back: backward phase [s]."""
 BACK_DISTANCE_M = 1.0
 """Climb-Back: distance the base must move back during the backward phase [m]."""
+ALWAYS_TERMINATING = ("trunk",)
+"""Contact groups whose contact fails a trial whatever the training config terminates on."""
 
 
 @dataclass(frozen=True)
@@ -243,6 +246,22 @@ def resolve_checkpoint(path: str | Path) -> tuple[Path, Path | None]:
     return ckpt, cfg if cfg.is_file() else None
 
 
+def eval_config(cfg_path: Path | None, num_envs: int, device: str | None, seed: int, domain_rand: bool = True,
+                overrides: list[str] | None = None):
+    """The evaluation's config from a policy's training config: episodes longer than any trial (the script ends
+    them), the seed, domain randomization on or off, ``overrides``, and the ``ALWAYS_TERMINATING`` contacts added to
+    the training config's terminating ones."""
+    from ..learn.train import resolve
+
+    cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}",
+                             "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
+                  num_envs=num_envs, device=device)
+    term = cfg.env.terminations
+    term.contact_groups = tuple(term.contact_groups) + tuple(g for g in ALWAYS_TERMINATING
+                                                             if g not in term.contact_groups)
+    return cfg
+
+
 @torch.no_grad()
 def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10, device: str | None = None,
                     seed: int = 0, speed: float = 0.9, time_limit_s: float = 10.0,
@@ -259,7 +278,6 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
 
     from ..envs.locomotion import LocomotionEnv
     from ..learn.ppo import load_policy
-    from ..learn.train import resolve
 
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
@@ -268,9 +286,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     lanes = scene_lanes(scene)
     world_lane = np.repeat(np.arange(len(lanes)), trials)
     n = len(world_lane)
-    cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}",
-                             "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
-                  num_envs=n, device=device)
+    cfg = eval_config(cfg_path, n, device, seed, domain_rand, overrides)
     rng = np.random.default_rng(seed + 1)
     spawn = np.stack([np.full(n, OBSTACLE_X_M - SPAWN_GAP_M), np.array([lanes[i].y for i in world_lane])
                       + rng.uniform(-0.1, 0.1, n), rng.uniform(-0.05, 0.05, n)], 1)
