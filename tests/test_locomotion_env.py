@@ -304,7 +304,7 @@ def test_curriculum_rows_and_rng_survive_a_checkpoint(tmp_path):
 @pytest.mark.slow
 def test_contact_terminations_follow_the_config_groups():
     """A pressed trunk ends the episode with the default groups, not with none (climb.yaml); a wrong group name is
-    an error naming it."""
+    an error naming it; ``min_base_z_m`` ends a drop into a pit (leap.yaml)."""
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.train import resolve
 
@@ -315,6 +315,14 @@ def test_contact_terminations_follow_the_config_groups():
         env.contact_force_norm[0, env.shape_groups["trunk"]] = 50.0
         env._terminations_rewards()
         assert env.terminated.tolist() == [ends, False]
+    # a base dropped below the walking surface (into a pit) ends the episode only with min_base_z_m set
+    env.contact_force_norm.zero_()
+    env.base_pos_w[1, 2] = -0.2
+    env._terminations_rewards()
+    assert env.terminated.tolist() == [False, False]
+    env.cfg.terminations.min_base_z_m = 0.0
+    env._terminations_rewards()
+    assert env.terminated.tolist() == [False, True] and "base below z" in env.termination_causes([1])[0]
     with pytest.raises(ValueError, match=r"contact_groups: unknown group\(s\) \['trnk'\]"):
         LocomotionEnv(resolve(WALK, base + ["env.terminations.contact_groups=[trnk]"], device="cpu").env)
 

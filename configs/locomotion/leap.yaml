@@ -65,6 +65,9 @@ env:
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12
+    min_base_z_m: 0.0        # a drop into a pit deeper than the base stands ends the episode: with the robot left
+                             # on the pit floor, feet_in_pit (-4/s with four feet) made a fall cost more than
+                             # stopping earned, and the run stopped at every pit from 0.44 m deep on (eval rows)
     terrain_margin_m: 0.5
 
   terrain:

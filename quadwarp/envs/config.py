@@ -123,6 +123,10 @@ class TerminationsConfig:
     """Fall when the projected gravity z exceeds this (tilt beyond 60 degrees)."""
     min_base_height_m: float = 0.12
     """Fall when the base is lower than this above the ground under it [m]."""
+    min_base_z_m: float | None = None
+    """Fall when the base is lower than this in the world [m] (None: off). On terrain walked at z = 0 (the gap
+    tiles) 0.0 ends an episode that drops into a pit deeper than the base stands (~0.3 m), where a robot could
+    only stand on the pit floor: a drop in ends the episode instead of penalizing the rest of it."""
     terrain_margin_m: float = 0.5
     """Truncate when the base comes within this of the height field's edge [m]."""
     diverged_speed: float = 50.0

@@ -397,6 +397,8 @@ class LocomotionEnv(EnvBase):
                   .any(1)) for g in t.contact_groups]
         flags += [("tilted", self.projected_gravity[idx, 2] > t.max_gravity_z),
                   ("base low", self.base_height[idx] < t.min_base_height_m)]
+        if t.min_base_z_m is not None:
+            flags.append(("base below z", self.base_pos_w[idx, 2] < t.min_base_z_m))
         hold = torch.stack([f for _, f in flags], 1).cpu().tolist()
         return [" + ".join(name for (name, _), h in zip(flags, row) if h) for row in hold]
 
@@ -636,6 +638,8 @@ class LocomotionEnv(EnvBase):
         t = self.cfg.terminations
         contact_term = (self.contact_force_norm[:, self._term_contact_idx] > t.contact_threshold_n).any(1)
         fall = (self.projected_gravity[:, 2] > t.max_gravity_z) | (self.base_height < t.min_base_height_m)
+        if t.min_base_z_m is not None:
+            fall |= self.base_pos_w[:, 2] < t.min_base_z_m
         x0, y0, x1, y1 = self._hf_extent
         m = t.terrain_margin_m
         p = self.base_pos_w

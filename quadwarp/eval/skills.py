@@ -12,9 +12,10 @@ apart that the 1 m wide map never sees a neighbour's obstacle), and every trial 
 Success: the base gets ``CROSS_MARGIN_M`` beyond the obstacle's far side (climb-back: and then walks back at least
 ``BACK_DISTANCE_M`` over the backward phase) without a terminating contact or fall, staying in its lane, within the
 time limit. Terminating contacts are those of the policy's training config plus the trunk's (``ALWAYS_TERMINATING``),
-so a specialist trained without contact terminations (climb.yaml) is still failed for landing on its belly. Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes"]``. Beside the
-success rate, ``mean_reach_m`` says how far the trials got: the furthest base x minus the obstacle's near side,
-averaged (negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress.
+so a specialist trained without contact terminations (climb.yaml) still fails a trial by landing on its belly.
+Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes"]``. Beside the success rate,
+``mean_reach_m`` says how far the trials got: the furthest base x minus the obstacle's near side, averaged
+(negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress.
 """
 
 from __future__ import annotations
