@@ -23,6 +23,18 @@ def test_train_with_live_viewer_then_play_with_recording(tmp_path, capsys):
     assert (run / "checkpoints" / "latest.pt").is_file() and (run / "config.yaml").is_file()
     rows = (run / "metrics.csv").read_text().strip().splitlines()
     assert len(rows) == 3 and rows[0].startswith("iteration,")
+    # a resumed segment is logged beside the first; curves sums them up per card
+    assert main(["train", "configs/locomotion/walk.yaml", "--num-envs", "2", "--device", "cpu", "--resume", str(run),
+                 "ppo.max_iterations=3", "ppo.num_steps_per_env=6", "ppo.tensorboard=false", *TINY]) == 0
+    segs = [json.loads(x) for x in (run / "segments.jsonl").read_text().splitlines()]
+    assert [(g["from_iteration"], g["to_iteration"], g["device_name"], g["num_envs"]) for g in segs] == [
+        (0, 2, "cpu", 2), (2, 3, "cpu", 2)]
+    assert segs[1]["env_steps"] == 3 * 2 * 6 and all(g["seconds"] > 0 for g in segs)
+    capsys.readouterr()
+    assert main(["curves", str(run), "--out", str(tmp_path / "c.png")]) == 0
+    training = json.loads(capsys.readouterr().out)["training"]
+    assert training["iterations"] == 3 and training["segments"] == 2 and training["metrics_seconds"] > 0
+    assert training["by_device"]["cpu"]["iterations"] == 3 and training["by_device"]["cpu"]["segments"] == 2
     rec = tmp_path / "rec" / "play.npz"
     assert main(["play", str(run), "--num-envs", "2", "--steps", "12", "--device", "cpu", "--record", str(rec),
                  *TINY]) == 0
@@ -38,3 +50,18 @@ def test_train_with_live_viewer_then_play_with_recording(tmp_path, capsys):
     r = load_recording(rec)
     assert r.poses.shape == (12, 2, 7) and r.joint_angles.shape == (12, 2, 12) and r.maps.shape == (12, 1, 3, 20, 10)
     assert r.load_scene().heightfield.shape[0] > 10
+
+
+def test_segments_log_names_a_bad_line_and_runs_without_one(tmp_path):
+    from quadwarp.learn.segments import read_segments, record_segment, training_summary
+
+    (tmp_path / "metrics.csv").write_text("iteration,env_steps,collection_s,learn_s\n1,10,0.5,0.25\n2,20,0.5,0.25\n")
+    assert training_summary(tmp_path) == {"iterations": 2, "env_steps": 20, "metrics_seconds": 1.5, "segments": 0,
+                                          "by_device": {}}  # a run from before the log
+    record_segment(tmp_path, 0.0, 0, 2, 20, "cpu", 4)
+    assert training_summary(tmp_path)["by_device"] == {"cpu": {"segments": 1, "seconds": pytest.approx(
+        read_segments(tmp_path)[0]["seconds"]), "iterations": 2}}
+    with (tmp_path / "segments.jsonl").open("a") as f:
+        f.write("{not json\n")
+    with pytest.raises(ValueError, match="segments.jsonl, line 2: not JSON"):
+        read_segments(tmp_path)

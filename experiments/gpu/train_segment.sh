@@ -2,8 +2,8 @@
 # One training segment on the GPU machine (repo root, after staging) of SKILL (default walk: configs/locomotion/
 # $SKILL.yaml): a new run under ~/runs/$SKILL the first time (INIT=PATH: starting from that policy, ppo.init_from),
 # else --resume of the newest one; $1 = time budget [s] (default 500), further arguments are config overrides.
-# Brings the run's metrics.csv, config.yaml, checkpoints/policy.pt and latest.pt home as $OUT/$SKILL.tar (one
-# file a skill: $OUT holds 8). Specialists side by side:
+# Brings the run's metrics.csv, config.yaml, segments.jsonl, checkpoints/policy.pt and latest.pt home as
+# $OUT/$SKILL.tar (one file a skill: $OUT holds 8). Specialists side by side:
 #   for S in crawl climb leap; do SKILL=$S INIT=$PWD/checkpoints/walk/policy.pt bash experiments/gpu/train_segment.sh 400 & done; wait
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
@@ -23,4 +23,4 @@ python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-
 RUN=$(ls -td ~/runs/$SKILL/*/ | head -1)
 # latest.pt (networks, optimizer, RNG; ~7 MB) comes home too: a machine taken back loses nothing but the segment
 mkdir -p ~/seg/$SKILL && cp "$RUN/metrics.csv" "$RUN/config.yaml" "$RUN/checkpoints/policy.pt" \
-  "$RUN/checkpoints/latest.pt" ~/seg/$SKILL/ && tar -C ~/seg -cf "$OUT/$SKILL.tar" $SKILL && echo "[$SKILL] run: $RUN"
+  "$RUN/checkpoints/latest.pt" ~/seg/$SKILL/ && { cp "$RUN/segments.jsonl" ~/seg/$SKILL/ 2>/dev/null; true; } && tar -C ~/seg -cf "$OUT/$SKILL.tar" $SKILL && echo "[$SKILL] run: $RUN"

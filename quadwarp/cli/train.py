@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from .common import positive_float, positive_int
 
@@ -40,7 +41,8 @@ def register(sub) -> None:
     _add_viewer(p)
     p.set_defaults(run=run_play)
     c = sub.add_parser("curves", help="plot a run's learning curves (metrics.csv) as a PNG",
-                       description="Plot columns of a run folder's metrics.csv against env-steps into one PNG.")
+                       description="Plot columns of a run folder's metrics.csv against env-steps into one PNG, and "
+                                   "print how long the run trained, per card (its segments.jsonl).")
     c.add_argument("run_dir", help="a run folder of quadwarp train (or its metrics.csv)")
     c.add_argument("--out", default=None, help="output PNG (default: RUN_DIR/learning_curve.png)")
     c.add_argument("--columns", nargs="+", default=None, metavar="COLUMN",
@@ -52,8 +54,11 @@ def run_curves(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     """Plot the curves."""
     from ..learn.curves import DEFAULT_COLUMNS, plot_curves
 
+    from ..learn.segments import training_summary
+
     path = plot_curves(args.run_dir, args.out, tuple(args.columns) if args.columns else DEFAULT_COLUMNS)
-    print(json.dumps({"written": str(path)}))
+    training = training_summary(args.run_dir) if Path(args.run_dir).is_dir() else None
+    print(json.dumps({"written": str(path), "training": training}))
     return 0
 
 

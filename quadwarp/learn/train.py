@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -52,6 +53,7 @@ def run_training(cfg: TrainConfig, resume: str | Path | None = None, time_budget
     from ..envs.locomotion import LocomotionEnv
     from .distributed import init_distributed
     from .ppo import PPOTrainer
+    from .segments import record_segment
 
     rank, world, local_rank = init_distributed()
     if world > 1 and cfg.ppo.device.startswith("cuda"):
@@ -76,11 +78,15 @@ def run_training(cfg: TrainConfig, resume: str | Path | None = None, time_budget
             from .live import LiveView
 
             live = trainer.step_callback = LiveView(env, **viewer)
+    started, first = time.time(), trainer.iteration
     try:
         trainer.learn(time_budget_s)
     finally:
         if live is not None:
             live.close()
+        if rank == 0 and trainer.iteration > first:  # the run's segments.jsonl: how long, on which card
+            record_segment(trainer.run_dir, started, first, trainer.iteration, trainer.total_env_steps,
+                           cfg.ppo.device, cfg.env.num_envs * world, world)
     return trainer.run_dir
 
 
