@@ -8,7 +8,8 @@ env-steps, device and hyperparameters, the seed aside (and our implementation sw
 passed to ``--allow-differing``. Prints JSON: each run's seed and numbers, and per metric (final mean return, final
 reward per step, evaluation reward per step where every run has an evaluation, env-steps/s) both learners' mean,
 sample std, min and max over the runs, the mean of the per-run ratios ours / rsl_rl, and the difference of the means
-with its standard error (Welch) and t. One run says little: the KL-adaptive learning rate makes single runs part.
+with its standard error, t, degrees of freedom and two-sided p (Welch's test; p needs scipy). One run says little:
+the KL-adaptive learning rate makes single runs part.
 """
 
 from __future__ import annotations
@@ -98,13 +99,34 @@ def stats(xs: list[float]) -> dict:
     return {"mean": mean, "std": std, "min": min(xs), "max": max(xs), "n": n}
 
 
+def welch_df(a: dict, b: dict) -> float | None:
+    """Welch-Satterthwaite degrees of freedom of the difference of two means (None without spread)."""
+    va, vb = a["std"] ** 2 / a["n"], b["std"] ** 2 / b["n"]
+    den = (va ** 2 / (a["n"] - 1) if va else 0.0) + (vb ** 2 / (b["n"] - 1) if vb else 0.0)
+    return (va + vb) ** 2 / den if den > 0 else None
+
+
+def two_sided_p(t: float | None, df: float | None) -> float | None:
+    """P(|T| >= |t|) for Student's t with ``df`` degrees of freedom (scipy's; None without scipy or df)."""
+    if t is None or df is None:
+        return None
+    try:
+        from scipy.stats import t as student_t
+    except ImportError:
+        return None
+    return float(2.0 * student_t.sf(abs(t), df))
+
+
 def compare(ours: list[float], theirs: list[float]) -> dict:
     a, b = stats(ours), stats(theirs)
     ratios = [o / t for o, t in zip(ours, theirs) if t != 0]
-    se = math.sqrt(a["std"] ** 2 / a["n"] + b["std"] ** 2 / b["n"]) if a["n"] > 1 and b["n"] > 1 else float("nan")
+    spread = a["n"] > 1 and b["n"] > 1
+    se = math.sqrt(a["std"] ** 2 / a["n"] + b["std"] ** 2 / b["n"]) if spread else float("nan")
     diff = a["mean"] - b["mean"]
+    t = diff / se if se and math.isfinite(se) else None
+    df = welch_df(a, b) if spread else None
     return {"ours": a, "rsl_rl": b, "mean_ratio_ours_over_rsl_rl": sum(ratios) / len(ratios) if ratios else None,
-            "diff_of_means": diff, "diff_stderr": se, "t": diff / se if se and math.isfinite(se) else None,
+            "diff_of_means": diff, "diff_stderr": se, "t": t, "welch_df": df, "p_two_sided": two_sided_p(t, df),
             "ours_mean_at_least_rsl_rl": diff >= 0}
 
 

@@ -57,6 +57,16 @@ def test_means_spread_ratios_and_welch_t(tmp_path, agg):
     assert png.stat().st_size > 1000
 
 
+def test_welch_df_and_p_match_scipy(agg):
+    stats = pytest.importorskip("scipy.stats")
+    ours, theirs = [12.74, 12.75, 12.81], [13.18, 12.88, 13.09]
+    c = agg.compare(ours, theirs)
+    ref = stats.ttest_ind(ours, theirs, equal_var=False)
+    assert c["t"] == pytest.approx(ref.statistic) and c["p_two_sided"] == pytest.approx(ref.pvalue)
+    assert c["welch_df"] == pytest.approx(ref.df)
+    assert agg.compare([1.0, 1.0], [2.0, 2.0])["welch_df"] is None  # no spread: no test
+
+
 def test_runs_must_be_like_for_like(tmp_path, agg):
     a = _write(tmp_path, "a", _summary(0, 1.0, 1.0))
     b = _write(tmp_path, "b", _summary(1, 1.0, 1.0, num_envs=1024))
@@ -89,3 +99,4 @@ def test_one_run_has_no_spread_and_the_json_stays_strict(tmp_path, agg, capsys):
     printed = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
     ret = printed["metrics"]["final_mean_return"]
     assert ret["ours"]["std"] is None and ret["t"] is None and ret["mean_ratio_ours_over_rsl_rl"] == pytest.approx(0.9)
+    assert ret["welch_df"] is None and ret["p_two_sided"] is None
