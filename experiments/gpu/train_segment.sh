@@ -23,4 +23,6 @@ python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-
 RUN=$(ls -td ~/runs/$SKILL/*/ | head -1)
 # latest.pt (networks, optimizer, RNG; ~7 MB) comes home too: a machine taken back loses nothing but the segment
 mkdir -p ~/seg/$SKILL && cp "$RUN/metrics.csv" "$RUN/config.yaml" "$RUN/checkpoints/policy.pt" \
-  "$RUN/checkpoints/latest.pt" ~/seg/$SKILL/ && { cp "$RUN/segments.jsonl" ~/seg/$SKILL/ 2>/dev/null; true; } && tar -C ~/seg -cf "$OUT/$SKILL.tar" $SKILL && echo "[$SKILL] run: $RUN"
+  "$RUN/checkpoints/latest.pt" ~/seg/$SKILL/ || exit 1
+cp "$RUN/segments.jsonl" ~/seg/$SKILL/ 2>/dev/null  # none if the segment ended before its first iteration
+tar -C ~/seg -cf "$OUT/$SKILL.tar" $SKILL && echo "[$SKILL] run: $RUN"

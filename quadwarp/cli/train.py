@@ -53,7 +53,6 @@ def register(sub) -> None:
 def run_curves(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """Plot the curves."""
     from ..learn.curves import DEFAULT_COLUMNS, plot_curves
-
     from ..learn.segments import training_summary
 
     path = plot_curves(args.run_dir, args.out, tuple(args.columns) if args.columns else DEFAULT_COLUMNS)
