@@ -3,7 +3,7 @@
 # $SKILL.yaml): a new run under ~/runs/$SKILL the first time (INIT=PATH: starting from that policy, ppo.init_from),
 # else --resume of the newest one; $1 = time budget [s] (default 500), further arguments are config overrides.
 # Brings the run's metrics.csv, config.yaml, segments.jsonl, checkpoints/policy.pt and latest.pt home as
-# $OUT/$SKILL.tar (one file a skill: $OUT holds 8). Specialists side by side:
+# $OUT/$SKILL.tar (one file a skill: $OUT holds 8; `bring_home.sh` puts it into .gpu/resume). Side by side:
 #   for S in crawl climb leap; do SKILL=$S INIT=$PWD/checkpoints/walk/policy.pt bash experiments/gpu/train_segment.sh 400 & done; wait
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
@@ -25,4 +25,5 @@ RUN=$(ls -td ~/runs/$SKILL/*/ | head -1)
 mkdir -p ~/seg/$SKILL && cp "$RUN/metrics.csv" "$RUN/config.yaml" "$RUN/checkpoints/policy.pt" \
   "$RUN/checkpoints/latest.pt" ~/seg/$SKILL/ || exit 1
 cp "$RUN/segments.jsonl" ~/seg/$SKILL/ 2>/dev/null  # none if the segment ended before its first iteration
+basename "$RUN" > ~/seg/$SKILL/RUN  # the run folder's name, for experiments/gpu/bring_home.sh
 tar -C ~/seg -cf "$OUT/$SKILL.tar" $SKILL && echo "[$SKILL] run: $RUN"

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# On this machine (repo root), after a GPU call of train_segment.sh: put each SKILL.tar it brought back into its run
+# folder under .gpu/resume/SKILL/RUN/ (config.yaml, metrics.csv, segments.jsonl, checkpoints/{latest,policy}.pt), so
+# the next call can carry that folder as RUN_FROM and `quadwarp eval rows / eval skills` can read it.
+#   bash experiments/gpu/bring_home.sh /work/.device/5/*.tar
+# A tar from before train_segment.sh wrote its RUN file needs RUN=<run folder name> (one tar at a time).
+set -eu
+[ $# -gt 0 ] || { echo "usage: bring_home.sh SKILL.tar [...]" >&2; exit 2; }
+for T in "$@"; do
+  [ -f "$T" ] || { echo "bring_home: no such tar: $T" >&2; exit 1; }
+  TMP=$(mktemp -d)
+  tar -C "$TMP" -xf "$T"
+  SKILL=$(ls "$TMP")
+  [ "$(echo "$SKILL" | wc -l)" -eq 1 ] || { echo "bring_home: $T holds more than one skill folder" >&2; exit 1; }
+  NAME=${RUN:-$(cat "$TMP/$SKILL/RUN" 2>/dev/null || true)}
+  [ -n "$NAME" ] || { echo "bring_home: $T has no RUN file: pass RUN=<run folder name>" >&2; exit 1; }
+  D=.gpu/resume/$SKILL/$NAME
+  mkdir -p "$D/checkpoints"
+  for F in latest.pt policy.pt; do
+    [ -f "$TMP/$SKILL/$F" ] && cp "$TMP/$SKILL/$F" "$D/checkpoints/$F.tmp" && mv "$D/checkpoints/$F.tmp" "$D/checkpoints/$F"
+  done
+  for F in metrics.csv config.yaml segments.jsonl; do
+    [ -f "$TMP/$SKILL/$F" ] && cp "$TMP/$SKILL/$F" "$D/$F.tmp" && mv "$D/$F.tmp" "$D/$F"
+  done
+  rm -rf "$TMP"
+  echo "$D: iteration $(tail -1 "$D/metrics.csv" | cut -d, -f1)"
+done
