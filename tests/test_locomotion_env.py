@@ -260,6 +260,22 @@ def test_nan_world_is_reset_counted_and_observations_stay_finite(env):
     assert torch.isfinite(env.sim.joint_pos).all() and torch.isfinite(env.sim.body_q).all()
 
 
+@pytest.mark.slow
+def test_commands_are_not_resampled_at_a_time_out(env):
+    """A world timing out keeps its command in its final observation (what a truncation bootstraps from); a world
+    merely due for new commands gets them."""
+    td = env.reset()
+    every = env._resample_every()
+    assert env.max_episode_length % every == 0  # walk.yaml: 10 s commands, 20 s episodes
+    env.episode_length.copy_(torch.tensor([env.max_episode_length - 1, every - 1]))
+    cmd, heading = env.commands[:, :2].clone(), env.heading_target.clone()
+    out = env.step(td.set("action", torch.zeros(2, 12)))["next"]
+    assert out["truncated"].reshape(-1).tolist() == [True, False]
+    torch.testing.assert_close(env.commands[0, :2], cmd[0])
+    assert env.heading_target[0] == heading[0]
+    assert not torch.equal(env.commands[1, :2], cmd[1]) or env.heading_target[1] != heading[1]
+
+
 def test_step_and_reset_read_nothing_back_to_the_host(env):
     """The collection loop's env call copies no tensor to the host (a device sync per step on a GPU), resets
     included: torch calls probed on the CPU (quadwarp.profiling.host_reads)."""

@@ -604,7 +604,7 @@ class LocomotionEnv(EnvBase):
 
     def _check_finite(self) -> None:
         """``_finite`` / ``_bad`` per world (non-finite or diverged state, counted into ``_nan_count``) and ``_due``
-        (commands due after this step)."""
+        (commands due after this step, none for a world whose episode times out with it)."""
         sim, v = self.sim, self.cfg.terminations.diverged_speed
         # NaN compares False: a non-finite velocity fails its bound, as a non-finite pose fails isfinite
         torch.logical_and(torch.isfinite(sim.body_q[:, 0]).all(1) & (sim.body_qd[:, 0].abs() < v).all(1),
@@ -613,6 +613,11 @@ class LocomotionEnv(EnvBase):
         torch.logical_not(self._finite, out=self._bad)
         self._nan_count += self._bad.sum()
         torch.eq((self.episode_length + 1) % self._resample_every(), 0, out=self._due)
+        # not at a time-out: a world's final observation keeps the command it was tracking. Otherwise, with the
+        # resampling time dividing the episode length (10 s into 20 s), every time-out showed a fresh command, and
+        # the value of that final observation (what a truncation bootstraps from) averaged 0.42 below the step's
+        # own, 20x a typical TD error (walk env, the shipped policy, 256 robots over 1100 steps, CPU)
+        self._due &= (self.episode_length + 1) < self.max_episode_length
 
     def _update_state(self) -> None:
         """Episode lengths, base-frame state, joint accelerations, torques, foot contacts and air times."""

@@ -93,7 +93,9 @@ class PPOConfig:
     timeout_bootstrap: str = "next"
     """How a truncated (timed-out) step is bootstrapped: "next", by the value of the episode's final observation
     (TorchRL's GAE); "current", as rsl_rl does, by adding gamma * V(s_t) of the step's own observation to its reward
-    and ending the return there (the rsl_rl comparison uses it, so that the two losses see the same targets)."""
+    and ending the return there (the rsl_rl comparison uses it, so that the two losses see the same targets). "next"
+    needs a final observation like the episode's others: the locomotion env draws no new command at a time-out
+    (``experiments/truncation_values.py``)."""
     log_interval: int = 1
     """Print a log line every this many iterations (metrics.csv gets every one)."""
     tensorboard: bool = True
