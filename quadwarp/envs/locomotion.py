@@ -615,8 +615,8 @@ class LocomotionEnv(EnvBase):
         torch.eq((self.episode_length + 1) % self._resample_every(), 0, out=self._due)
         # not at a time-out: a world's final observation keeps the command it was tracking. Otherwise, with the
         # resampling time dividing the episode length (10 s into 20 s), every time-out showed a fresh command, and
-        # the value of that final observation (what a truncation bootstraps from) averaged 0.42 below the step's
-        # own, 20x a typical TD error (walk env, the shipped policy, 256 robots over 1100 steps, CPU)
+        # the value of that final observation (what a truncation bootstraps from) averaged 0.45 below the step's
+        # own, over 20x a mean TD error (experiments/truncation_values.py, results/truncation_values_cpu/)
         self._due &= (self.episode_length + 1) < self.max_episode_length
 
     def _update_state(self) -> None:
