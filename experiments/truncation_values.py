@@ -7,7 +7,7 @@ gains over rsl_rl's bootstrap (``current``); far from 0 on average, it is a bias
 
 Robots start on every curriculum row (``env.curriculum.max_init_level=9``) and act stochastically, as in training.
 Prints JSON: steps, truncations (and per 1000 steps), |TD error| mean / median / p99, and the truncations' value gap
-mean / std / min / max.
+mean / std / min / max, overall and by cause (time-out; the terrain's edge or a non-finite state).
 """
 
 from __future__ import annotations
@@ -46,11 +46,12 @@ def main(argv: list[str] | None = None) -> dict:
                   args.device)
     env = LocomotionEnv(cfg.env)
     model = load_policy(args.checkpoint, env, args.device)
-    g, td_err, gaps = args.gamma, [], []
+    g, td_err, gaps, is_timeout = args.gamma, [], [], []
     td = env.reset()
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
         for t in range(args.steps):
             v = model.critic(td.clone())["state_value"].reshape(-1)
+            timing_out = env.episode_length + 1 >= env.max_episode_length
             out, td = env.step_and_maybe_reset(model.actor(td))
             nxt = out["next"]
             v_next = model.critic(nxt.clone())["state_value"].reshape(-1)
@@ -58,15 +59,22 @@ def main(argv: list[str] | None = None) -> dict:
             trunc = nxt["truncated"].reshape(-1) & ~term
             td_err.append((nxt["reward"].reshape(-1) + g * v_next * (~term).float() - v).abs().cpu())
             gaps.append((g * (v_next - v))[trunc].cpu())
+            is_timeout.append(timing_out[trunc].cpu())
             if (t + 1) % 100 == 0:
                 print(f"step {t + 1}/{args.steps}: {sum(x.numel() for x in gaps)} truncations", file=sys.stderr,
                       flush=True)
-    e, d = torch.cat(td_err).numpy(), torch.cat(gaps).numpy()
+    e, d, k = torch.cat(td_err).numpy(), torch.cat(gaps).numpy(), torch.cat(is_timeout).numpy()
+
+    def gap_stats(x: np.ndarray) -> dict | None:
+        return None if not x.size else {"n": int(x.size), "mean": float(x.mean()), "std": float(x.std()),
+                                        "min": float(x.min()), "max": float(x.max())}
+
     result = {"checkpoint": args.checkpoint, "num_envs": args.num_envs, "steps": int(e.size),
               "truncations": int(d.size), "truncations_per_1000": 1000.0 * d.size / e.size,
-              "abs_td_error": {"mean": float(e.mean()), "median": float(np.median(e)), "p99": float(np.quantile(e, 0.99))},
-              "truncation_value_gap": None if not d.size else
-              {"mean": float(d.mean()), "std": float(d.std()), "min": float(d.min()), "max": float(d.max())}}
+              "abs_td_error": {"mean": float(e.mean()), "median": float(np.median(e)),
+                               "p99": float(np.quantile(e, 0.99))},
+              "truncation_value_gap": gap_stats(d),
+              "by_cause": {"time_out": gap_stats(d[k]), "terrain_edge_or_non_finite": gap_stats(d[~k])}}
     text = json.dumps(result, indent=2)
     if args.out:
         from quadwarp.fileio import write_bytes_atomic

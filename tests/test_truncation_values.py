@@ -22,3 +22,4 @@ def test_truncation_values_counts_a_time_out(capsys):
     assert 0 < r["abs_td_error"]["median"] <= r["abs_td_error"]["p99"]
     gap = r["truncation_value_gap"]
     assert gap["min"] <= gap["mean"] <= gap["max"] and gap["std"] >= 0
+    assert r["by_cause"]["time_out"]["n"] == 4 and r["by_cause"]["terrain_edge_or_non_finite"] is None
