@@ -188,6 +188,9 @@ def test_eval_config_always_terminates_on_the_trunk():
     assert cfg.env.terminations.contact_groups == ("trunk",)
     assert cfg.env.num_envs == 3 and cfg.env.seed == 7 and not cfg.env.domain_rand.enabled
     assert S.eval_config(CONFIGS / "crawl.yaml", 3, "cpu", 0).env.terminations.contact_groups == ("trunk", "thigh")
+    # eval rows asks what the training sees: no contact added
+    assert S.eval_config(CONFIGS / "climb.yaml", None, "cpu", 0, always_terminating=()).env.terminations \
+        .contact_groups == ()
 
 
 def test_eval_cli_parses():

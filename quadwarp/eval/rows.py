@@ -27,15 +27,13 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
 
     from ..envs.locomotion import LocomotionEnv
     from ..learn.ppo import load_policy
-    from ..learn.train import resolve
-    from .skills import resolve_checkpoint
+    from .skills import eval_config, resolve_checkpoint
 
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
     cfg_path = Path(config) if config is not None else cfg_path
-    cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}", "env.curriculum.enabled=true",
-                             "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
-                  device=device)
+    cfg = eval_config(cfg_path, None, device, seed, domain_rand, ["env.curriculum.enabled=true", *(overrides or [])],
+                      always_terminating=())
     if not cfg.env.terrain.kinds:
         raise ValueError("eval rows needs a curriculum terrain (env.terrain.kinds is empty)")
     rows = int(cfg.env.terrain.rows)

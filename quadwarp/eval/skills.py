@@ -247,18 +247,18 @@ def resolve_checkpoint(path: str | Path) -> tuple[Path, Path | None]:
     return ckpt, cfg if cfg.is_file() else None
 
 
-def eval_config(cfg_path: Path | None, num_envs: int, device: str | None, seed: int, domain_rand: bool = True,
-                overrides: list[str] | None = None):
+def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None, seed: int, domain_rand: bool = True,
+                overrides: list[str] | None = None, always_terminating: tuple[str, ...] = ALWAYS_TERMINATING):
     """The evaluation's config from a policy's training config: episodes longer than any trial (the script ends
-    them), the seed, domain randomization on or off, ``overrides``, and the ``ALWAYS_TERMINATING`` contacts added to
-    the training config's terminating ones."""
+    them), the seed, domain randomization on or off, ``overrides``, and the ``always_terminating`` contacts added to
+    the training config's terminating ones (``eval rows`` passes none: it asks what the training sees)."""
     from ..learn.train import resolve
 
     cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}",
                              "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
                   num_envs=num_envs, device=device)
     term = cfg.env.terminations
-    term.contact_groups = tuple(term.contact_groups) + tuple(g for g in ALWAYS_TERMINATING
+    term.contact_groups = tuple(term.contact_groups) + tuple(g for g in always_terminating
                                                              if g not in term.contact_groups)
     return cfg
 
