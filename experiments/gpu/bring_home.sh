@@ -5,6 +5,7 @@
 #   bash experiments/gpu/bring_home.sh /work/.device/5/*.tar
 # A tar from before train_segment.sh wrote its RUN file needs RUN=<run folder name> (one tar at a time).
 set -eu
+put() { [ ! -f "$1" ] || { cp "$1" "$2.tmp" && mv "$2.tmp" "$2"; }; }  # SRC DEST: replaced whole, if SRC exists
 [ $# -gt 0 ] || { echo "usage: bring_home.sh SKILL.tar [...]" >&2; exit 2; }
 for T in "$@"; do
   [ -f "$T" ] || { echo "bring_home: no such tar: $T" >&2; exit 1; }
@@ -16,12 +17,8 @@ for T in "$@"; do
   [ -n "$NAME" ] || { echo "bring_home: $T has no RUN file: pass RUN=<run folder name>" >&2; exit 1; }
   D=.gpu/resume/$SKILL/$NAME
   mkdir -p "$D/checkpoints"
-  for F in latest.pt policy.pt; do
-    [ -f "$TMP/$SKILL/$F" ] && cp "$TMP/$SKILL/$F" "$D/checkpoints/$F.tmp" && mv "$D/checkpoints/$F.tmp" "$D/checkpoints/$F"
-  done
-  for F in metrics.csv config.yaml segments.jsonl; do
-    [ -f "$TMP/$SKILL/$F" ] && cp "$TMP/$SKILL/$F" "$D/$F.tmp" && mv "$D/$F.tmp" "$D/$F"
-  done
+  for F in latest.pt policy.pt; do put "$TMP/$SKILL/$F" "$D/checkpoints/$F"; done
+  for F in metrics.csv config.yaml segments.jsonl; do put "$TMP/$SKILL/$F" "$D/$F"; done
   rm -rf "$TMP"
   echo "$D: iteration $(tail -1 "$D/metrics.csv" | cut -d, -f1)"
 done
