@@ -8,8 +8,10 @@ env-steps, device and hyperparameters, the seed aside (and our implementation sw
 passed to ``--allow-differing``. Prints JSON: each run's seed and numbers, and per metric (final mean return, final
 reward per step, evaluation reward per step where every run has an evaluation, env-steps/s) both learners' mean,
 sample std, min and max over the runs, the mean of the per-run ratios ours / rsl_rl, and the difference of the means
-with its standard error, t, degrees of freedom and two-sided p (Welch's test; p needs scipy). One run says little:
-the KL-adaptive learning rate makes single runs part.
+with its standard error, t, degrees of freedom and two-sided p (Welch's test; p needs scipy), and the one-sided 95 %
+lower confidence bound of that difference, also as a fraction of rsl_rl's mean: "ours is at most that much worse"
+at 95 % (a non-inferiority reading; no finite number of seeds can show "at least as well" exactly). One run says
+little: the KL-adaptive learning rate makes single runs part.
 """
 
 from __future__ import annotations
@@ -117,6 +119,17 @@ def two_sided_p(t: float | None, df: float | None) -> float | None:
     return float(2.0 * student_t.sf(abs(t), df))
 
 
+def lower_bound_95(diff: float, se: float, df: float | None) -> float | None:
+    """One-sided 95 % lower confidence bound of a difference of means (Welch; scipy's t quantile; None without)."""
+    if df is None or not math.isfinite(se):
+        return None
+    try:
+        from scipy.stats import t as student_t
+    except ImportError:
+        return None
+    return float(diff - student_t.ppf(0.95, df) * se)
+
+
 def compare(ours: list[float], theirs: list[float]) -> dict:
     a, b = stats(ours), stats(theirs)
     ratios = [o / t for o, t in zip(ours, theirs) if t != 0]
@@ -125,8 +138,11 @@ def compare(ours: list[float], theirs: list[float]) -> dict:
     diff = a["mean"] - b["mean"]
     t = diff / se if se and math.isfinite(se) else None
     df = welch_df(a, b) if spread else None
+    low = lower_bound_95(diff, se, df)
     return {"ours": a, "rsl_rl": b, "mean_ratio_ours_over_rsl_rl": sum(ratios) / len(ratios) if ratios else None,
             "diff_of_means": diff, "diff_stderr": se, "t": t, "welch_df": df, "p_two_sided": two_sided_p(t, df),
+            "diff_lower_95": low,
+            "diff_lower_95_over_rsl_rl_mean": low / abs(b["mean"]) if low is not None and b["mean"] else None,
             "ours_mean_at_least_rsl_rl": diff >= 0}
 
 

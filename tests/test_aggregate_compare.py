@@ -64,7 +64,11 @@ def test_welch_df_and_p_match_scipy(agg):
     ref = stats.ttest_ind(ours, theirs, equal_var=False)
     assert c["t"] == pytest.approx(ref.statistic) and c["p_two_sided"] == pytest.approx(ref.pvalue)
     assert c["welch_df"] == pytest.approx(ref.df)
-    assert agg.compare([1.0, 1.0], [2.0, 2.0])["welch_df"] is None  # no spread: no test
+    greater = stats.ttest_ind(ours, theirs, equal_var=False, alternative="greater")
+    assert c["diff_lower_95"] == pytest.approx(greater.confidence_interval(0.95).low)
+    assert c["diff_lower_95_over_rsl_rl_mean"] == pytest.approx(c["diff_lower_95"] / (sum(theirs) / 3))
+    none = agg.compare([1.0, 1.0], [2.0, 2.0])
+    assert none["welch_df"] is None and none["diff_lower_95"] is None  # no spread: no test
 
 
 def test_runs_must_be_like_for_like(tmp_path, agg):
