@@ -39,8 +39,10 @@ Fairness choices:
   row alike and no curriculum moves (``--eval-steps``, ``EVAL_OVERRIDES``): its mean per-step reward, fall rate and
   tracking error compare the policies themselves (``summary["eval"]``, each learner's ``eval.json``).
 * Learners run one after the other in this process (``--learners`` picks; order as given, ours first by
-  default). Each writes ``<out>/<learner>/curve.csv``; a learner not run this time is read back from there, so
-  the two can also run in separate processes.
+  default). Each writes ``<out>/<learner>/curve.csv`` and ``runtime.json`` (torch, rsl-rl-lib, device, card); a
+  learner not run this time is read back from there, so the two can also run in separate processes (e.g. at once
+  on one GPU, ``experiments/gpu/side_by_side.sh``) and be joined with ``--learners ""`` in one folder; the summary's
+  ``runtime`` tells where each ran.
 """
 
 from __future__ import annotations
@@ -367,6 +369,20 @@ def plot(curves: dict[str, list[dict]], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def runtime_info(device: str) -> dict:
+    """Where a learner ran: torch and rsl-rl-lib versions, the device and, on a GPU, the card's name."""
+    try:
+        import importlib.metadata as md
+
+        rsl_rl_version = md.version("rsl-rl-lib")
+    except Exception:  # noqa: BLE001
+        rsl_rl_version = None
+    dev = torch.device(device)
+    card = torch.cuda.get_device_name(dev) if dev.type == "cuda" and torch.cuda.is_available() else None
+    return {"torch": torch.__version__, "rsl_rl_version": rsl_rl_version, "device": str(dev), "card": card,
+            "date": time.strftime("%Y-%m-%d")}
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -417,6 +433,7 @@ def main(argv: list[str] | None = None) -> dict:
                         else run_rsl_rl(fresh_cfg(), iterations, args.toy, eval_cfg, args.eval_steps))
         wall[name] = time.perf_counter() - t0
         write_curve(rows, out / name / "curve.csv")
+        write_bytes_atomic(out / name / "runtime.json", json.dumps(runtime_info(str(cfg.ppo.device))).encode())
         curves[name] = rows
         if result is not None:
             evals[name] = result
@@ -429,13 +446,15 @@ def main(argv: list[str] | None = None) -> dict:
         if name not in evals and (out / name / "eval.json").is_file():
             evals[name] = json.loads((out / name / "eval.json").read_text())
 
+    runtime = {name: json.loads((out / name / "runtime.json").read_text()) for name in curves
+               if (out / name / "runtime.json").is_file()}  # a learner read back keeps where it ran
     stats = {name: summarize(rows) for name, rows in curves.items()}
     for name, secs in wall.items():
         stats[name]["process_wall_s"] = secs  # env build + training + checkpoint, for reference
     summary: dict = {"env": "toy" if args.toy else "locomotion", "config": str(args.config),
                      "overrides": overrides, "num_envs": cfg.env.num_envs, "device": str(cfg.ppo.device),
                      "iterations": iterations, "env_steps_per_learner": iterations * per_iter,
-                     "torch": torch.__version__, **stats}
+                     "torch": torch.__version__, "runtime": runtime, **stats}
     try:
         import importlib.metadata as md
 

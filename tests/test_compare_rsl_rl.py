@@ -106,6 +106,19 @@ def test_compare_script_end_to_end(tmp_path):
     again = json.loads((out / "summary.json").read_text())
     assert again["ours"]["iterations"] == 6
     assert set(again["eval"]) == {"ours", "rsl_rl"}  # rsl_rl's evaluation is read back with its curve
+    for name in ("ours", "rsl_rl"):  # ... and where it ran
+        rt = again["runtime"][name]
+        assert rt["device"] == "cpu" and rt["card"] is None and rt["torch"] == torch.__version__
+    # joining: nothing run, both read back
+    res = subprocess.run(cmd + ["--learners", ""], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    joined = json.loads((out / "summary.json").read_text())
+    def curve_stats(s):  # the process wall time belongs to the process that ran the learner
+        return {k: v for k, v in s.items() if k != "process_wall_s"}
+
+    for name in ("ours", "rsl_rl"):
+        assert curve_stats(joined[name]) == curve_stats(again[name]) and "process_wall_s" not in joined[name]
+    assert joined["runtime"] == again["runtime"] and joined["eval"] == again["eval"]
 
 
 def _copy_into_rsl_rl(trainer, alg) -> None:
