@@ -113,6 +113,7 @@ def test_compare_script_end_to_end(tmp_path):
     res = subprocess.run(cmd + ["--learners", ""], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     joined = json.loads((out / "summary.json").read_text())
+
     def curve_stats(s):  # the process wall time belongs to the process that ran the learner
         return {k: v for k, v in s.items() if k != "process_wall_s"}
 

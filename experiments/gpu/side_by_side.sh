@@ -12,7 +12,7 @@ set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 G=$([ -f ~/graph_ok ] && echo true || echo false)
 PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
-[ -d .gpu/extra ] && export PYTHONPATH=$PYTHONPATH:$PWD/.gpu/extra
+[ -d .gpu/extra ] && export PYTHONPATH=${PYTHONPATH:+$PYTHONPATH:}$PWD/.gpu/extra
 mkdir -p ~/sbs
 for S in "$@"; do
   W=~/sbs/seed$S${TAG:-}; rm -rf $W
