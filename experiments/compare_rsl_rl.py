@@ -41,8 +41,8 @@ Fairness choices:
 * Learners run one after the other in this process (``--learners`` picks; order as given, ours first by
   default). Each writes ``<out>/<learner>/curve.csv`` and ``runtime.json`` (torch, rsl-rl-lib, device, card); a
   learner not run this time is read back from there, so the two can also run in separate processes (e.g. at once
-  on one GPU, ``experiments/gpu/side_by_side.sh``) and be joined with ``--learners ""`` in one folder; the summary's
-  ``runtime`` tells where each ran.
+  on one GPU, ``experiments/gpu/side_by_side.sh``) and be joined (``experiments/join_compare.py``: both folders into
+  one, then ``--learners ""``); the summary's ``runtime`` tells where each ran.
 """
 
 from __future__ import annotations
@@ -73,6 +73,10 @@ CURVE_COLUMNS = ["iteration", "env_steps", "mean_return", "mean_episode_length",
                  "iteration_s", "wall_s", "steps_per_s", "terrain_level", "action_std", "learning_rate"]
 EVAL_OVERRIDES = ["env.curriculum.enabled=false", "env.curriculum.max_init_level=1000", "env.domain_rand.enabled=false"]
 """The final evaluation's env (Newton env): every curriculum row equally, no curriculum moves, no randomization."""
+SCRIPT_OVERRIDES = ("ppo.model.use_map=false", "ppo.clip_grad_per_network=true", "ppo.model.obs_clip=0",
+                    "ppo.model.obs_norm_eps_on=std", "ppo.shuffle_each_epoch=false", "ppo.timeout_bootstrap=current",
+                    "ppo.tensorboard=false")
+"""Set before the command line's overrides (the fairness choices above); the summary's ``overrides`` lists both."""
 
 
 def rsl_rl_train_cfg(p: PPOConfig, flatten_map: bool = False) -> dict:
@@ -405,9 +409,7 @@ def main(argv: list[str] | None = None) -> dict:
             ap.error(f"unknown learner {s!r}: choose from {LEARNERS}")
     out = Path(args.out) if args.out else REPO / "runs" / "compare_rsl_rl" / time.strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
-    overrides = ["ppo.model.use_map=false", "ppo.clip_grad_per_network=true", "ppo.model.obs_clip=0",
-                 "ppo.model.obs_norm_eps_on=std", "ppo.shuffle_each_epoch=false", "ppo.timeout_bootstrap=current",
-                 "ppo.tensorboard=false", *args.overrides]
+    overrides = [*SCRIPT_OVERRIDES, *args.overrides]
 
     def fresh_cfg() -> TrainConfig:
         return resolve(args.config, overrides, args.num_envs, args.device)

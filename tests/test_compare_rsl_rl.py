@@ -122,6 +122,45 @@ def test_compare_script_end_to_end(tmp_path):
     assert joined["runtime"] == again["runtime"] and joined["eval"] == again["eval"]
 
 
+def test_join_runs_made_apart(tmp_path):
+    """Each learner in its own process (as side_by_side.sh runs them), then experiments/join_compare.py."""
+    flags = [sys.executable, str(SCRIPT), "--toy", "--env-steps", "512", "--num-envs", "16", "--device", "cpu",
+             "--eval-steps", "40"]
+    settings = ["ppo.num_steps_per_env=16", "ppo.model.actor_hidden_dims=[32]", "ppo.model.critic_hidden_dims=[32]"]
+    for name in ("ours", "rsl_rl"):
+        extra = ["ppo.timeout_bootstrap=next"] if name == "ours" else []  # an ours-only setting may differ
+        res = subprocess.run(flags + ["--out", str(tmp_path / name), "--learners", name, *settings, *extra],
+                             cwd=REPO, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    join = [sys.executable, str(REPO / "experiments" / "join_compare.py"), str(tmp_path / "ours"),
+            str(tmp_path / "rsl_rl")]
+    res = subprocess.run(join + ["--out", str(tmp_path / "joint")], cwd=REPO, capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    joint = json.loads((tmp_path / "joint" / "summary.json").read_text())
+    alone = {n: json.loads((tmp_path / n / "summary.json").read_text()) for n in ("ours", "rsl_rl")}
+    for name in ("ours", "rsl_rl"):
+        assert joint[name]["final_mean_return"] == alone[name][name]["final_mean_return"]
+        assert joint["eval"][name] == alone[name]["eval"][name] and joint["runtime"][name]["device"] == "cpu"
+    assert math.isfinite(joint["ratio_final_return_ours_over_rsl_rl"])
+    assert joint["overrides"] == alone["ours"]["overrides"] and joint["env"] == "toy"
+    # rsl_rl run with a hyperparameter that ours' settings would not give it: an error that names it
+    summary = tmp_path / "rsl_rl" / "summary.json"
+    bad = json.loads(summary.read_text())
+    bad["hyperparameters"]["rsl_rl"]["algorithm"]["gamma"] = 0.9
+    summary.write_text(json.dumps(bad))
+    spec = importlib.util.spec_from_file_location("join_compare", REPO / "experiments" / "join_compare.py")
+    join_compare = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(join_compare)
+    with pytest.raises(SystemExit, match=r"algorithm\.gamma: 0\.99 vs 0\.9"):
+        join_compare.main([str(tmp_path / "ours"), str(tmp_path / "rsl_rl"), "--out", str(tmp_path / "bad")])
+    bad["num_envs"] = 32
+    summary.write_text(json.dumps(bad))
+    with pytest.raises(SystemExit, match="differ in num_envs"):
+        join_compare.main([str(tmp_path / "ours"), str(tmp_path / "rsl_rl"), "--out", str(tmp_path / "bad")])
+    assert not (tmp_path / "bad").exists()  # nothing written for a refused join
+
+
 def _copy_into_rsl_rl(trainer, alg) -> None:
     """Our networks' weights, log std and normalizer statistics into rsl_rl's actor and critic (MLPModel)."""
     sd = trainer.model.state_dict()

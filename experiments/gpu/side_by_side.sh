@@ -4,9 +4,9 @@
 # two processes side by side (ppo.seed=env.seed=SEED, COMPARE_STEPS env-steps, COMPARE_ENVS robots; COMPARE_ARGS:
 # more overrides for ours, e.g. ppo.timeout_bootstrap=next). Their env-steps/s say nothing (they share the GPU);
 # their curves do. Everything but checkpoints comes back as $OUT/side_by_side$TAG.tar
-# (seed<S>$TAG/{ours,rsl_rl}/{ours,rsl_rl}/{curve.csv,eval.json}, summaries, plots); at home put both learners in one
-# folder and run compare_rsl_rl.py with `--learners ""` there to write the joint summary (experiments/README.md);
-# each learner's runtime.json (torch, rsl-rl-lib, card) comes along into the summary's "runtime".
+# (seed<S>$TAG/{ours,rsl_rl}/{ours,rsl_rl}/{curve.csv,eval.json,runtime.json}, summaries, plots); at home join each
+# seed: `python experiments/join_compare.py seedS/ours seedS/rsl_rl --out DIR` (the summary's "runtime" then tells
+# each learner's torch, rsl-rl-lib and card).
 #   COMPARE_ARGS=ppo.timeout_bootstrap=next bash experiments/gpu/side_by_side.sh 3 4
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
