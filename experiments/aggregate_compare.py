@@ -108,26 +108,25 @@ def welch_df(a: dict, b: dict) -> float | None:
     return (va + vb) ** 2 / den if den > 0 else None
 
 
-def two_sided_p(t: float | None, df: float | None) -> float | None:
-    """P(|T| >= |t|) for Student's t with ``df`` degrees of freedom (scipy's; None without scipy or df)."""
-    if t is None or df is None:
-        return None
+def _student_t():
+    """scipy's Student's t distribution, None without scipy."""
     try:
         from scipy.stats import t as student_t
     except ImportError:
         return None
-    return float(2.0 * student_t.sf(abs(t), df))
+    return student_t
+
+
+def two_sided_p(t: float | None, df: float | None) -> float | None:
+    """P(|T| >= |t|) for Student's t with ``df`` degrees of freedom (scipy's; None without scipy or df)."""
+    dist = _student_t() if t is not None and df is not None else None
+    return None if dist is None else float(2.0 * dist.sf(abs(t), df))
 
 
 def lower_bound_95(diff: float, se: float, df: float | None) -> float | None:
     """One-sided 95 % lower confidence bound of a difference of means (Welch; scipy's t quantile; None without)."""
-    if df is None or not math.isfinite(se):
-        return None
-    try:
-        from scipy.stats import t as student_t
-    except ImportError:
-        return None
-    return float(diff - student_t.ppf(0.95, df) * se)
+    dist = _student_t() if df is not None and math.isfinite(se) else None
+    return None if dist is None else float(diff - dist.ppf(0.95, df) * se)
 
 
 def compare(ours: list[float], theirs: list[float]) -> dict:

@@ -66,6 +66,7 @@ if str(REPO) not in sys.path:
 from quadwarp.config import to_dict  # noqa: E402
 from quadwarp.fileio import finite_or_none, write_bytes_atomic  # noqa: E402
 from quadwarp.learn.ppo import PPOConfig  # noqa: E402
+from quadwarp.learn.segments import device_name  # noqa: E402
 from quadwarp.learn.train import TrainConfig, resolve  # noqa: E402
 
 LEARNERS = ("ours", "rsl_rl")
@@ -373,18 +374,21 @@ def plot(curves: dict[str, list[dict]], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def runtime_info(device: str) -> dict:
-    """Where a learner ran: torch and rsl-rl-lib versions, the device and, on a GPU, the card's name."""
+def rsl_rl_version() -> str | None:
+    """The installed rsl-rl-lib's version (None without it)."""
     try:
         import importlib.metadata as md
 
-        rsl_rl_version = md.version("rsl-rl-lib")
+        return md.version("rsl-rl-lib")
     except Exception:  # noqa: BLE001
-        rsl_rl_version = None
+        return None
+
+
+def runtime_info(device: str) -> dict:
+    """Where a learner ran: torch and rsl-rl-lib versions, the device and, on a GPU, the card's name."""
     dev = torch.device(device)
-    card = torch.cuda.get_device_name(dev) if dev.type == "cuda" and torch.cuda.is_available() else None
-    return {"torch": torch.__version__, "rsl_rl_version": rsl_rl_version, "device": str(dev), "card": card,
-            "date": time.strftime("%Y-%m-%d")}
+    return {"torch": torch.__version__, "rsl_rl_version": rsl_rl_version(), "device": str(dev),
+            "card": device_name(str(dev)) if dev.type == "cuda" else None, "date": time.strftime("%Y-%m-%d")}
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -457,12 +461,7 @@ def main(argv: list[str] | None = None) -> dict:
                      "overrides": overrides, "num_envs": cfg.env.num_envs, "device": str(cfg.ppo.device),
                      "iterations": iterations, "env_steps_per_learner": iterations * per_iter,
                      "torch": torch.__version__, "runtime": runtime, **stats}
-    try:
-        import importlib.metadata as md
-
-        summary["rsl_rl_version"] = md.version("rsl-rl-lib")
-    except Exception:  # noqa: BLE001
-        summary["rsl_rl_version"] = None
+    summary["rsl_rl_version"] = rsl_rl_version()
     if "ours" in stats and "rsl_rl" in stats:
         o, r = stats["ours"], stats["rsl_rl"]
         summary["ratio_final_return_ours_over_rsl_rl"] = _ratio(o["final_mean_return"], r["final_mean_return"])
