@@ -123,7 +123,10 @@ def test_stairs_step_height(kind, sign, d):
 @pytest.mark.parametrize("d", DIFFICULTIES)
 def test_gap_width_and_depth(d, res):
     s = scene("gap", d, resolution=res)
-    expected = 0.1 + 0.5 * d
+    row_width, expected = 0.1 + 0.5 * d, s.meta["gap_width_m"]
+    assert s.meta["gap_row_width_m"] == pytest.approx(row_width)
+    lowest = row_width if d <= 0.4 else 0.2  # deep rows mix in narrower gaps (test_deep_gap_rows_mix_widths)
+    assert lowest - res / 2 - 1e-9 <= expected <= row_width + res / 2 + 1e-9
     depth = min(1.0, 0.05 + 0.15 * d + 2.0 * max(0.0, d - 0.4))  # widened first (shallow to d = 0.4), then deepened
     assert s.meta["pit_depth_m"] == pytest.approx(depth)
     for angle in (0.0, math.pi / 2, math.pi, 3 * math.pi / 2):
@@ -132,11 +135,23 @@ def test_gap_width_and_depth(d, res):
         assert len(pits) == 1
         a, b = pits[0]
         width = t[b - 1] - t[a] + 0.005
-        assert abs(width - expected) <= res / 2 + 0.006
+        assert abs(width - expected) <= 0.006
         assert h[a:b].min() == pytest.approx(-depth, abs=1e-6)
         assert np.all(np.abs(h[: max(a - 40, 1)]) < 1e-6) and np.all(np.abs(h[b + 40:]) < 1e-6)  # ground both sides
         assert 0.7 <= t[a] <= 1.4  # platform around the start
     assert s.meta["gap_width_m"] == pytest.approx(width, abs=0.011)
+
+
+def test_deep_gap_rows_mix_widths():
+    """Shallow rows (d <= 0.4) have the row's width on every tile; on deep rows about half the tiles draw a width
+    from [0.2 m, the row's width], so narrow gaps are seen deep too (the skill test's pits are 1 m deep)."""
+    for d in (0.0, 0.2, 0.4):
+        widths = [generate("gap", d, seed).meta["gap_width_m"] for seed in range(12)]
+        assert widths == pytest.approx([round((0.1 + 0.5 * d) / R) * R] * 12)
+    widths = np.array([generate("gap", 1.0, seed).meta["gap_width_m"] for seed in range(40)])
+    assert 0.25 <= np.mean(np.isclose(widths, 0.6)) <= 0.75
+    assert widths.min() <= 0.3 and np.all(widths >= 0.2 - 1e-9) and np.all(widths <= 0.6 + 1e-9)
+    assert all(generate("gap", 1.0, seed).meta["pit_depth_m"] == pytest.approx(1.0) for seed in range(3))
 
 
 @pytest.mark.parametrize("d", DIFFICULTIES)
@@ -442,7 +457,7 @@ def test_curriculum_layout_and_tile_index():
 def test_curriculum_difficulty_increases_along_rows():
     s = curriculum()
     hf = s.heightfield
-    steps, gaps, clearances = [], [], []
+    steps, gaps, row_widths, clearances = [], [], [], []
     lo = s.boxes.aabb()[0]
     rows, _ = tile_index(s, s.boxes.center[:, 0], s.boxes.center[:, 1])
     for row in range(3):
@@ -451,12 +466,13 @@ def test_curriculum_difficulty_increases_along_rows():
         steps.append(np.abs(np.diff(h))[np.abs(np.diff(h)) > 1e-4].mean())
         gx, gy = s.spawns[3 * row + 1, :2]  # gap: pit extent at half depth along +y
         t = np.arange(0, 2.9, 0.005)
-        depth = s.meta["tiles"]["tile_meta"][3 * row + 1]["pit_depth_m"]  # deeper along the rows too
-        pit = runs(hf.height_at(np.full_like(t, gx), gy + t) < -0.5 * depth)
-        gaps.append((pit[0][1] - pit[0][0]) * 0.005)
+        meta = s.meta["tiles"]["tile_meta"][3 * row + 1]  # deeper along the rows too
+        pit = runs(hf.height_at(np.full_like(t, gx), gy + t) < -0.5 * meta["pit_depth_m"])
+        gaps.append(((pit[0][1] - pit[0][0]) * 0.005, meta["gap_width_m"]))
+        row_widths.append(meta["gap_row_width_m"])
         clearances.append(lo[rows == row, 2].min())
     assert steps == pytest.approx([0.05, 0.14, 0.23], abs=1e-4)
-    assert gaps[0] < gaps[1] < gaps[2] and gaps[2] == pytest.approx(0.6, abs=0.011)
+    assert row_widths == pytest.approx([0.1, 0.35, 0.6]) and all(abs(m - w) <= 0.011 for m, w in gaps)
     assert clearances == pytest.approx([0.40, 0.29, 0.18], abs=1e-4)
 
 

@@ -1,6 +1,8 @@
 # Leap over gaps (paper III-C leaping specialist): gap tiles (a pit ringing the start) whose curriculum rows widen
 # the gap, width 0.1 + 0.5 * difficulty (row 0: 0.1 m .. last row: 0.6 m; Table III 0.45 m), and deepen it once
 # it is wide: 0.05-0.1 m to difficulty 0.4 (rows 0-3, gaps to 0.3 m), 1 m from 0.86 on (generators.gap_depth).
+# On the deep rows half the tiles draw their width from 0.2 m to the row's (generators.gap), so narrow gaps are
+# seen deep too: a run that saw them only shallow stepped into the skill test's narrow 1 m pits (2026-12-14).
 # Faster forward-biased commands (with stops, for Leap-Stop), no base-height target (the ground under a leap is
 # the pit bottom), softer vertical-velocity penalty, longer flight rewarded.
 # Train: quadwarp train configs/locomotion/leap.yaml [KEY=VALUE ...]; evaluate: quadwarp eval skills RUN_DIR --skill leap

@@ -4,7 +4,7 @@
 # else --resume of the newest one; $1 = time budget [s] (default 500), further arguments are config overrides.
 # Brings the run's metrics.csv, config.yaml, segments.jsonl, checkpoints/policy.pt and latest.pt home as
 # $OUT/$SKILL.tar (one file a skill: $OUT holds 8; `bring_home.sh` puts it into .gpu/resume). Side by side:
-#   for S in crawl climb leap; do SKILL=$S INIT=$PWD/checkpoints/walk/policy.pt bash experiments/gpu/train_segment.sh 400 & done; wait
+#   for S in crawl climb leap; do SKILL=$S bash experiments/gpu/train_segment.sh 400 & done; wait
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 SKILL=${SKILL:-walk}
@@ -16,6 +16,11 @@ if [ -n "${RUN_FROM:-}" ] && [ ! -d ~/runs/$SKILL/"$(basename "$RUN_FROM")" ]; t
   mkdir -p ~/runs/$SKILL && cp -r "$RUN_FROM" ~/runs/$SKILL/ && touch ~/runs/$SKILL/"$(basename "$RUN_FROM")"
 fi
 RUN=$(ls -td ~/runs/$SKILL/*/ 2>/dev/null | head -1)
+# a specialist's new run starts from its kept policy (checkpoints/$SKILL/policy.pt: quadwarp.learn.keep), else from
+# the walking policy; INIT= (empty) starts from random weights, as walk does
+if [ -z "${INIT+set}" ] && [ "$SKILL" != walk ]; then
+  INIT=$PWD/checkpoints/$SKILL/policy.pt; [ -f "$INIT" ] || INIT=$PWD/checkpoints/walk/policy.pt
+fi
 if [ -n "$RUN" ]; then RES="--resume $RUN"; else RES="${INIT:+ppo.init_from=$INIT}"; fi
 python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-4096}" --device cuda:0 \
   --time-budget "${1:-500}" $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG \

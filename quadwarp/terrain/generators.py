@@ -204,20 +204,35 @@ def gap_depth(difficulty: float) -> float:
     return min(PIT_DEPTH_M, 0.05 + 0.15 * d + 2.0 * max(0.0, d - 0.4))
 
 
-def gap(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1) -> Scene:
-    """A central platform ringed by a pit of width 0.1 + 0.5 * difficulty [m] and depth :func:`gap_depth`, then
-    ground at 0.
+GAP_NARROW_M = 0.2      # narrowest gap of a deep row's mixed tiles
+GAP_MIXED_SHARE = 0.5   # share of a deep row's tiles whose width is drawn from [GAP_NARROW_M, the row's width]
 
-    The width is measured at half the pit depth: the number of pit samples along x times the resolution.
+
+def gap_row_width(difficulty: float) -> float:
+    """The widest gap of a curriculum row [m]: 0.1 + 0.5 * difficulty (row 0: 0.1 m .. last row: 0.6 m)."""
+    return 0.1 + 0.5 * check_difficulty(difficulty)
+
+
+def gap(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1) -> Scene:
+    """A central platform ringed by a pit of depth :func:`gap_depth`, then ground at 0.
+
+    The pit is :func:`gap_row_width` wide, except on the deep rows (difficulty > 0.4), where a ``GAP_MIXED_SHARE``
+    of the tiles (by seed) draw their width uniformly from [``GAP_NARROW_M``, the row's width]: without them a
+    narrow gap is only ever seen shallow, and a policy that steps into narrow shallow pits runs its trunk into the
+    edge of a narrow deep one (the skill test's pits are 1 m deep at every width). The width is measured at half the
+    pit depth: the number of pit samples along x times the resolution.
     """
     d, g = check_difficulty(difficulty), _grid(size_m, resolution)
     rng = np.random.default_rng(seed)
     p = g.cells(rng.uniform(0.8, 1.25))
-    k = min(g.cells(0.1 + 0.5 * d), min(g.half) - p - 2)
+    row_width = gap_row_width(d)
+    mixed, u = rng.random() < GAP_MIXED_SHARE, rng.random()
+    width = GAP_NARROW_M + u * (row_width - GAP_NARROW_M) if mixed and d > 0.4 else row_width
+    k = min(g.cells(width), min(g.half) - p - 2)
     depth = gap_depth(d)
     heights = np.where((g.ring > p) & (g.ring <= p + k), -depth, 0.0)
     r = g.resolution
-    return _tile("gap", d, seed, g, heights, gap_width_m=k * r, pit_depth_m=depth,
+    return _tile("gap", d, seed, g, heights, gap_width_m=k * r, gap_row_width_m=row_width, pit_depth_m=depth,
                  gap_start_m=(p + 0.5) * r, platform_size_m=2 * p * r, spawn_clear_m=p * r)
 
 

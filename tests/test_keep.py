@@ -1,0 +1,59 @@
+"""quadwarp.learn.keep: a run's policy and history kept in a committed folder, merged across runs."""
+
+import csv
+import json
+
+import pytest
+import torch
+
+from quadwarp.learn.keep import keep_run, main
+
+
+def make_run(path, iterations, cols=("iteration", "env_steps", "mean_return"), segment=None):
+    (path / "checkpoints").mkdir(parents=True)
+    torch.save({"iteration": iterations[-1], "total_env_steps": 100 * iterations[-1], "model": {"w": torch.ones(2)},
+                "config": {}}, path / "checkpoints" / "policy.pt")
+    with (path / "metrics.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for it in iterations:
+            w.writerow({c: (it if c == "iteration" else float(it)) for c in cols})
+    (path / "config.yaml").write_text(f"last: {iterations[-1]}\n")
+    if segment:
+        (path / "segments.jsonl").write_text(json.dumps(segment) + "\n")
+    return path
+
+
+def rows(path):
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_keep_merges_history_across_runs(tmp_path):
+    dest = tmp_path / "kept"
+    seg1 = {"started": "2026-12-14T01:00:00", "from_iteration": 0, "to_iteration": 3, "seconds": 10.0}
+    seg2 = {"started": "2026-12-15T01:00:00", "from_iteration": 2, "to_iteration": 5, "seconds": 20.0}
+    a = make_run(tmp_path / "a", [1, 2, 3], segment=seg1)
+    out = keep_run(a, dest)
+    assert out["iteration"] == 3 and out["metrics_rows"] == 3 and out["segments"] == 1
+    # a later run starts from the kept policy at iteration 2 (repeating iteration 3) and logs one more column
+    b = make_run(tmp_path / "b", [3, 4, 5], cols=("iteration", "env_steps", "mean_return", "extra"), segment=seg2)
+    out = keep_run(b, dest)
+    got = rows(dest / "metrics.csv")
+    assert [r["iteration"] for r in got] == ["1", "2", "3", "4", "5"]
+    assert got[0]["extra"] == "" and got[-1]["extra"] == "5.0"
+    assert [json.loads(x)["to_iteration"] for x in (dest / "segments.jsonl").read_text().splitlines()] == [3, 5]
+    assert torch.load(dest / "policy.pt", weights_only=True)["iteration"] == 5
+    assert (dest / "config.yaml").read_text() == "last: 5\n"
+    keep_run(b, dest)  # keeping the same run twice changes nothing
+    assert len(rows(dest / "metrics.csv")) == 5 and len((dest / "segments.jsonl").read_text().splitlines()) == 2
+    assert not list(dest.glob("*.tmp"))
+
+
+def test_keep_rejects_a_folder_without_a_policy(tmp_path, capsys):
+    (tmp_path / "run").mkdir()
+    with pytest.raises(FileNotFoundError, match="policy.pt"):
+        keep_run(tmp_path / "run", tmp_path / "kept")
+    assert main([str(tmp_path / "run"), str(tmp_path / "kept")]) == 2
+    assert "no checkpoints/policy.pt" in capsys.readouterr().err
+    assert not (tmp_path / "kept").exists()
