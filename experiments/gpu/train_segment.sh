@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One training segment on the GPU machine (repo root, after staging) of SKILL (default walk: configs/locomotion/
 # $SKILL.yaml): a new run under ~/runs/$SKILL the first time (INIT=PATH: starting from that policy, ppo.init_from),
-# else --resume of the newest one; $1 = time budget [s] (default 500), further arguments are config overrides.
+# else --resume of the newest one; $1 = seconds from now by which training ends, building the env and compiling
+# kernels included (default 500: `quadwarp train --stop-at`), further arguments are config overrides.
 # Brings the run's metrics.csv, config.yaml, segments.jsonl, checkpoints/policy.pt and latest.pt home as
 # $OUT/$SKILL.tar (one file a skill: $OUT holds 8; `bring_home.sh` puts it into .gpu/resume). Side by side:
 #   for S in crawl climb leap; do SKILL=$S bash experiments/gpu/train_segment.sh 400 & done; wait
@@ -23,7 +24,7 @@ if [ -z "${INIT+set}" ] && [ "$SKILL" != walk ]; then
 fi
 if [ -n "$RUN" ]; then RES="--resume $RUN"; else RES="${INIT:+ppo.init_from=$INIT}"; fi
 python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-4096}" --device cuda:0 \
-  --time-budget "${1:-500}" $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG \
+  --stop-at $(( $(date +%s) + ${1:-500} )) $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG \
   "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tail -40 | sed "s/^/[$SKILL] /"
 RUN=$(ls -td ~/runs/$SKILL/*/ | head -1)
 # latest.pt (networks, optimizer, RNG; ~7 MB) comes home too: a machine taken back loses nothing but the segment

@@ -25,6 +25,9 @@ def register(sub) -> None:
                    help="continue a run exactly from its latest (or the given) checkpoint, in its folder")
     t.add_argument("--time-budget", type=positive_float, default=None, metavar="SECONDS",
                    help="stop after the last iteration that fits in this many seconds and save (for segments)")
+    t.add_argument("--stop-at", type=positive_float, default=None, metavar="UNIX_TIME",
+                   help="as --time-budget, but ending by this wall-clock time (`date +%%s`), building the env and "
+                        "compiling its kernels included: a segment with a hard end (a GPU call's limit)")
     _add_viewer(t)
     t.set_defaults(run=run_train)
     p = sub.add_parser("play", help="roll out a trained locomotion policy and print episode statistics",
@@ -76,7 +79,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from ..learn.train import resolve, run_training
 
     cfg = resolve(args.config, args.overrides, args.num_envs, args.device)
-    run_training(cfg, args.resume, args.time_budget, _viewer(args))
+    run_training(cfg, args.resume, args.time_budget, _viewer(args), stop_at=args.stop_at)
     return 0
 
 

@@ -45,10 +45,12 @@ def resolve(config: str | Path | None, overrides: list[str], num_envs: int | Non
 
 
 def run_training(cfg: TrainConfig, resume: str | Path | None = None, time_budget_s: float | None = None,
-                 viewer: dict | None = None) -> Path:
+                 viewer: dict | None = None, stop_at: float | None = None) -> Path:
     """Train (or continue ``resume``: a run folder or a checkpoint); returns the run folder.
 
-    ``viewer`` ({"host": ..., "port": ...}) streams the rollouts to the browser viewer while training.
+    ``viewer`` ({"host": ..., "port": ...}) streams the rollouts to the browser viewer while training. ``stop_at``
+    (a ``time.time()``) ends the training by then, as a time budget that starts before the env is built: at least
+    one iteration runs.
     """
     from ..envs.locomotion import LocomotionEnv
     from .distributed import init_distributed
@@ -79,6 +81,9 @@ def run_training(cfg: TrainConfig, resume: str | Path | None = None, time_budget
 
             live = trainer.step_callback = LiveView(env, **viewer)
     started, first = time.time(), trainer.iteration
+    if stop_at is not None:
+        left = max(stop_at - started, 0.0)
+        time_budget_s = left if time_budget_s is None else min(time_budget_s, left)
     try:
         trainer.learn(time_budget_s)
     finally:
