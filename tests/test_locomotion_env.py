@@ -85,6 +85,16 @@ def test_feet_in_pit_counts_pressed_feet_below_the_surface():
     torch.testing.assert_close(R.feet_in_pit(env, below_m=0.005), torch.tensor([2.0, 0.0]))
 
 
+def test_stall_flags_robots_not_moving_along_a_command_to_go():
+    env = state(commands=torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, -0.8, 0.0], [0.1, 0.0, 0.0],
+                                       [1.0, 0.0, 0.0]]),
+                base_lin_vel=torch.tensor([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.0, -0.1, 0.0], [0.0, 0.0, 0.0],
+                                           [0.0, 0.9, 0.0]]))
+    # standing; walking on; too slow along -y; a command to stand; fast but across the command
+    torch.testing.assert_close(R.stall(env), torch.tensor([1.0, 0.0, 1.0, 0.0, 1.0]))
+    torch.testing.assert_close(R.stall(env, ratio=0.1), torch.tensor([1.0, 0.0, 0.0, 0.0, 1.0]))
+
+
 def test_feet_air_time_rewards_touchdowns_only_when_commanded():
     env = state(feet_air_time=torch.tensor([[0.7, 0.2, 0.0, 0.0], [0.9, 0.0, 0.0, 0.0]]),
                 feet_first_contact=torch.tensor([[True, True, False, False], [True, False, False, False]]),

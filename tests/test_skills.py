@@ -178,7 +178,7 @@ def test_skill_yaml_loads_with_its_terrain(name, kinds):
         assert max(m.get("block_height_m", m.get("wall_height_m")) for m in last) >= 0.45
         assert first.get("wall_height_m", first.get("block_height_m")) <= 0.1 + 1e-6
     else:
-        assert first["gap_width_m"] <= 0.1 + 1e-6 and last[0]["gap_width_m"] >= 0.5
+        assert first["gap_width_m"] <= 0.1 + 1e-6 and last[0]["gap_row_width_m"] >= 0.5
 
 
 def test_eval_config_always_terminates_on_the_trunk():
@@ -191,6 +191,23 @@ def test_eval_config_always_terminates_on_the_trunk():
     # eval rows asks what the training sees: no contact added
     assert S.eval_config(CONFIGS / "climb.yaml", None, "cpu", 0, always_terminating=()).env.terminations \
         .contact_groups == ()
+
+
+def test_resolve_checkpoint_finds_the_config_of_a_run_or_a_kept_folder(tmp_path):
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    for f in ("checkpoints/latest.pt", "checkpoints/policy.pt", "config.yaml"):
+        (run / f).write_text("x")
+    assert S.resolve_checkpoint(run) == (run / "checkpoints" / "latest.pt", run / "config.yaml")
+    assert S.resolve_checkpoint(run / "checkpoints" / "policy.pt")[1] == run / "config.yaml"
+    kept = tmp_path / "checkpoints" / "leap"  # quadwarp.learn.keep: policy.pt and config.yaml side by side
+    kept.mkdir(parents=True)
+    (kept / "policy.pt").write_text("x")
+    assert S.resolve_checkpoint(kept / "policy.pt") == (kept / "policy.pt", None)
+    (kept / "config.yaml").write_text("x")
+    assert S.resolve_checkpoint(kept / "policy.pt") == (kept / "policy.pt", kept / "config.yaml")
+    with pytest.raises(FileNotFoundError):
+        S.resolve_checkpoint(tmp_path / "missing.pt")
 
 
 def test_eval_cli_parses():

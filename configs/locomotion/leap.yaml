@@ -50,6 +50,8 @@ env:
     collision: {weight: -1.0, params: {groups: [trunk, thigh, calf], threshold: 1.0}}
     feet_in_pit: {weight: -1.0, params: {below_m: 0.03, threshold: 1.0}}   # step across, not into, the shallow pits
     feet_air_time: {weight: 1.5, params: {threshold: 0.5}}
+    stall: {weight: -1.0, params: {min_command: 0.2, ratio: 0.25}}   # standing when told to go costs more than
+                             # a failed try (2026-12-14: the runs stopped at what they could not cross yet)
     termination: {weight: 0.0}
 
   domain_rand:               # paper Table I
@@ -95,7 +97,7 @@ env:
 ppo:
   experiment_name: leap
   num_steps_per_env: 24
-  max_iterations: 3000
+  max_iterations: 10000    # a specialist continues the walking policy's count (904); the marks took more than 3000 before
   save_interval: 50
   learning_rate: 1.0e-3
   schedule: adaptive

@@ -81,6 +81,8 @@ class RewardsConfig:
     """Long steps."""
     feet_in_pit: RewardTerm = _term(0.0, below_m=0.03, threshold=1.0)
     """Feet on a pit's floor or walls (gap tiles: ground at z = 0); off by default, on for leaping."""
+    stall: RewardTerm = _term(0.0, min_command=0.2, ratio=0.25)
+    """Not moving along a command to go; off by default, on for the specialists."""
     termination: RewardTerm = _term(0.0)
     """Penalty on terminated (not truncated) episodes."""
 

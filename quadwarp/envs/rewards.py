@@ -92,6 +92,17 @@ def feet_in_pit(env, below_m: float = 0.03, threshold: float = 1.0) -> torch.Ten
     return torch.sum((down & (env.feet_pos_w[..., 2] < -below_m)).float(), dim=1)
 
 
+def stall(env, min_command: float = 0.2, ratio: float = 0.25) -> torch.Tensor:
+    """1 where the xy command asks for more than ``min_command`` [m/s] and the base moves along it at less than
+    ``ratio`` of that speed: standing in front of an obstacle when told to go. With it (a negative weight above the
+    yaw-tracking reward's) standing costs more than a failed try, whose episode ends at 0: the specialists' runs
+    settled on stopping at every pit, block and slab they could not yet cross."""
+    c = env.commands[:, :2]
+    speed = torch.norm(c, dim=1)
+    along = torch.sum(env.base_lin_vel[:, :2] * c, dim=1) / speed.clamp_min(1e-6)
+    return ((speed > min_command) & (along < ratio * speed)).float()
+
+
 def termination(env) -> torch.Tensor:
     """1 where the episode terminated (not truncated) this step."""
     return env.terminated.float()
@@ -99,5 +110,5 @@ def termination(env) -> torch.Tensor:
 
 REWARDS = {f.__name__: f for f in (track_lin_vel_xy, track_ang_vel_z, lin_vel_z, ang_vel_xy, flat_orientation,
                                    base_height, torques, joint_acc, action_rate, joint_pos_limits, collision,
-                                   feet_air_time, feet_in_pit, termination)}
+                                   feet_air_time, feet_in_pit, stall, termination)}
 """Reward terms by config name."""

@@ -237,14 +237,14 @@ class ScriptedCommands:
 
 
 def resolve_checkpoint(path: str | Path) -> tuple[Path, Path | None]:
-    """(checkpoint, config.yaml or None) of a run folder (its latest checkpoint) or of a checkpoint file."""
+    """(checkpoint, config.yaml or None) of a run folder (its latest checkpoint) or of a checkpoint file: the config
+    beside it (a kept folder, ``checkpoints/<skill>/``) or in the run folder above its ``checkpoints/``."""
     path = Path(path)
     ckpt = path / "checkpoints" / "latest.pt" if path.is_dir() else path
     if not ckpt.is_file():
         raise FileNotFoundError(ckpt)
-    run = path if path.is_dir() else ckpt.parent.parent
-    cfg = run / "config.yaml"
-    return ckpt, cfg if cfg.is_file() else None
+    near = [path / "config.yaml"] if path.is_dir() else [ckpt.parent / "config.yaml", ckpt.parent.parent / "config.yaml"]
+    return ckpt, next((c for c in near if c.is_file()), None)
 
 
 def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None, seed: int, domain_rand: bool = True,
