@@ -24,9 +24,6 @@ import torch
 from ..fileio import write_bytes_atomic
 from .segments import FILE as SEGMENTS
 
-KEPT = ("policy.pt", "config.yaml", "metrics.csv", SEGMENTS)
-
-
 def _rows(path: Path) -> tuple[list[str], list[dict[str, str]]]:
     if not path.is_file():
         return [], []
