@@ -15,7 +15,6 @@ import argparse
 import csv
 import io
 import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -80,9 +79,7 @@ def keep_run(run: str | Path, dest: str | Path) -> dict:
     dest.mkdir(parents=True, exist_ok=True)
     metrics = merge_metrics(dest / "metrics.csv", run / "metrics.csv")
     segments = merge_segments(dest / SEGMENTS, run / SEGMENTS)
-    tmp = dest / "policy.pt.tmp"
-    shutil.copyfile(src, tmp)
-    tmp.replace(dest / "policy.pt")
+    write_bytes_atomic(dest / "policy.pt", src.read_bytes())
     if (run / "config.yaml").is_file():
         write_bytes_atomic(dest / "config.yaml", (run / "config.yaml").read_bytes())
     write_bytes_atomic(dest / "metrics.csv", metrics)
