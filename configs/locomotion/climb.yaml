@@ -47,8 +47,9 @@ env:
     joint_pos_limits: {weight: -10.0}
     collision: {weight: -1.0, params: {groups: [trunk, thigh, calf], threshold: 1.0}}
     feet_air_time: {weight: 1.0, params: {threshold: 0.5}}
-    stall: {weight: -1.0, params: {min_command: 0.2, ratio: 0.25}}   # standing when told to go costs more than
-                             # a failed try (2026-12-14: the runs stopped at what they could not cross yet)
+    stall: {weight: -0.6, params: {min_command: 0.2, ratio: 0.25}}   # standing when told to go nets ~-0.1/s with
+                             # the yaw term: a little worse than a failed try (the episode ends at 0; 2026-12-14: the
+                             # runs stopped at what they could not cross yet), not so much that ending it pays
     termination: {weight: 0.0}
 
   domain_rand:               # paper Table I
