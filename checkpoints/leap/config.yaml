@@ -87,6 +87,11 @@ env:
       params:
         below_m: 0.03
         threshold: 1.0
+    stall:
+      weight: -0.6
+      params:
+        min_command: 0.2
+        ratio: 0.25
     termination:
       weight: 0.0
       params: {}
@@ -155,7 +160,7 @@ ppo:
   seed: 0
   device: cuda:0
   num_steps_per_env: 24
-  max_iterations: 3000
+  max_iterations: 10000
   save_interval: 50
   learning_rate: 0.001
   schedule: adaptive
