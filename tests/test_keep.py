@@ -57,3 +57,11 @@ def test_keep_rejects_a_folder_without_a_policy(tmp_path, capsys):
     assert main([str(tmp_path / "run"), str(tmp_path / "kept")]) == 2
     assert "no checkpoints/policy.pt" in capsys.readouterr().err
     assert not (tmp_path / "kept").exists()
+
+
+def test_keep_rejects_a_checkpoint_that_is_not_a_policy(tmp_path):
+    run = make_run(tmp_path / "run", [1, 2])
+    torch.save({"iteration": 2, "model": {"w": torch.ones(2)}}, run / "checkpoints" / "policy.pt")
+    with pytest.raises(ValueError, match="no total_env_steps / config"):
+        keep_run(run, tmp_path / "kept")
+    assert not (tmp_path / "kept").exists()

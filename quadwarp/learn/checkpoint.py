@@ -9,6 +9,9 @@ import numpy as np
 import torch
 from torchrl.envs import EnvBase
 
+POLICY_KEYS = ("iteration", "total_env_steps", "model", "config")
+"""What ``policy.pt`` holds: the networks (with their normalizers), their counts and config; no optimizer or RNG."""
+
 
 def seed_everything(seed: int) -> None:
     """Seed Python's, NumPy's and torch's generators."""

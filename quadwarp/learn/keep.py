@@ -21,7 +21,9 @@ from pathlib import Path
 import torch
 
 from ..fileio import write_bytes_atomic
+from .checkpoint import POLICY_KEYS
 from .segments import FILE as SEGMENTS
+
 
 def _rows(path: Path) -> tuple[list[str], list[dict[str, str]]]:
     if not path.is_file():
@@ -74,8 +76,9 @@ def keep_run(run: str | Path, dest: str | Path) -> dict:
     run, dest = Path(run), Path(dest)
     src = _policy_file(run)
     ckpt = torch.load(src, map_location="cpu", weights_only=True)
-    if "model" not in ckpt or "iteration" not in ckpt:
-        raise ValueError(f"{src}: not a policy checkpoint (no model / iteration)")
+    missing = [k for k in POLICY_KEYS if k not in ckpt]
+    if missing:
+        raise ValueError(f"{src}: not a policy checkpoint (no {' / '.join(missing)})")
     dest.mkdir(parents=True, exist_ok=True)
     metrics = merge_metrics(dest / "metrics.csv", run / "metrics.csv")
     segments = merge_segments(dest / SEGMENTS, run / SEGMENTS)

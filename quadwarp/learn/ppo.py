@@ -26,7 +26,7 @@ from torchrl.objectives.value import GAE
 
 from ..config import from_dict, save_config, to_dict
 from ..fileio import atomic_torch_save
-from .checkpoint import env_state, rng_state, seed_everything, set_rng_state
+from .checkpoint import POLICY_KEYS, env_state, rng_state, seed_everything, set_rng_state
 from .distributed import all_reduce_grads, distributed_info, resolve_device
 from .metrics import MetricsLog, flatten_scalars, format_row
 from .models import ActorCritic, ModelConfig
@@ -479,7 +479,7 @@ class PPOTrainer:
         if path.parent == self.run_dir / "checkpoints":
             atomic_torch_save(state, path.parent / "latest.pt")
             # the networks alone (no optimizer, RNG or env state): small enough to ship and to play
-            policy = {k: state[k] for k in ("iteration", "total_env_steps", "model", "config")}
+            policy = {k: state[k] for k in POLICY_KEYS}
             atomic_torch_save(policy, path.parent / "policy.pt")
         return path
 
