@@ -65,3 +65,24 @@ def test_keep_rejects_a_checkpoint_that_is_not_a_policy(tmp_path):
     with pytest.raises(ValueError, match="no total_env_steps / config"):
         keep_run(run, tmp_path / "kept")
     assert not (tmp_path / "kept").exists()
+
+
+def test_keep_takes_the_curriculum_rows_from_the_runs_full_checkpoint(tmp_path):
+    """A policy.pt from before the trainer kept the curriculum rows gets them from the run's latest.pt; one that
+    has them keeps its own."""
+    run = make_run(tmp_path / "run", [1, 2])
+    levels = torch.tensor([3, 1, 4, 1])
+    torch.save({"ranks": [{"env": {"terrain_level": levels, "rng": torch.zeros(2)}}]},
+               run / "checkpoints" / "latest.pt")
+    out = keep_run(run, tmp_path / "kept")
+    kept = torch.load(tmp_path / "kept" / "policy.pt", weights_only=True)
+    assert kept["curriculum"]["terrain_level"].tolist() == [3, 1, 4, 1] and out["curriculum_mean_row"] == 2.25
+    assert kept["iteration"] == 2 and kept["model"]["w"].tolist() == [1.0, 1.0]
+    own = {"iteration": 2, "total_env_steps": 200, "model": {}, "config": {},
+           "curriculum": {"terrain_level": torch.tensor([0, 0]), "rows": 10}}
+    torch.save(own, run / "checkpoints" / "policy.pt")
+    assert keep_run(run, tmp_path / "kept")["curriculum_mean_row"] == 0.0
+    # without either, nothing is added
+    other = make_run(tmp_path / "other", [1])
+    assert keep_run(other, tmp_path / "kept2")["curriculum_mean_row"] is None
+    assert "curriculum" not in torch.load(tmp_path / "kept2" / "policy.pt", weights_only=True)

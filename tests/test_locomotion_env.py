@@ -325,6 +325,17 @@ def test_curriculum_rows_and_rng_survive_a_checkpoint(tmp_path):
     state["terrain_level"] = torch.zeros(3, dtype=torch.long)
     with pytest.raises(ValueError, match="3 worlds saved, this env has 4"):
         b.load_state_dict(state)
+    # the rows alone (policy.pt keeps them for ppo.init_from): from another number of worlds, in turn
+    cur = a.curriculum_state()
+    assert cur["terrain_level"].tolist() == [2, 1, 0, 2] and cur["rows"] == 3 and cur["kinds"] == ["flat", "rough"]
+    b.load_curriculum_state({"terrain_level": torch.tensor([1, 2]), "rows": 3})
+    assert b.terrain_level.tolist() == [1, 2, 1, 2]
+    with pytest.raises(ValueError, match="saved for a terrain of 10 rows, this one has 3"):
+        b.load_curriculum_state({"terrain_level": torch.tensor([1]), "rows": 10})
+    with pytest.raises(ValueError, match=r"saved on terrain \['gap'\], this one is \['flat', 'rough'\]"):
+        b.load_curriculum_state({**cur, "kinds": ["gap"]})
+    with pytest.raises(ValueError, match=r"rows must lie in \[0, 2\]"):
+        b.load_curriculum_state({"terrain_level": torch.tensor([3])})
 
 
 @pytest.mark.slow

@@ -450,6 +450,52 @@ def test_init_from_takes_networks_and_counts_not_optimizer(tmp_path):
         PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "c", init_from=str(tmp_path / "missing.pt")))
 
 
+class CurriculumToyEnv(ToyLocomotionEnv):
+    """The toy env with curriculum rows, as the locomotion env keeps them."""
+
+    def __init__(self, num_envs: int = 8):
+        super().__init__(num_envs)
+        self.levels = torch.arange(num_envs) % 3
+
+    def curriculum_state(self) -> dict:
+        return {"terrain_level": self.levels.clone(), "rows": 3}
+
+    def load_curriculum_state(self, state: dict) -> None:
+        if state.get("rows", 3) != 3:
+            raise ValueError("saved for a terrain of 5 rows")
+        level = torch.as_tensor(state["terrain_level"])
+        self.levels = level[torch.arange(self.num_envs) % level.numel()]
+
+
+def test_init_from_continues_the_curriculum_of_the_checkpoint(tmp_path, capsys):
+    """policy.pt keeps the env's curriculum rows; a run started from it (or from a full checkpoint) puts its worlds
+    on them, unless ppo.init_curriculum is false."""
+    a_env = CurriculumToyEnv(8)
+    a = PPOTrainer(a_env, small_cfg(tmp_path / "a", max_iterations=1))
+    a_env.levels = torch.tensor([2, 2, 1, 0, 2, 1, 2, 2])
+    a.learn()
+    ckpts = a.run_dir / "checkpoints"
+    policy = torch.load(ckpts / "policy.pt", weights_only=True)
+    assert policy["curriculum"]["terrain_level"].tolist() == [2, 2, 1, 0, 2, 1, 2, 2]
+    b = PPOTrainer(CurriculumToyEnv(4), small_cfg(tmp_path / "b", init_from=str(ckpts / "policy.pt")))
+    assert b.env.levels.tolist() == [2, 2, 1, 0]  # fewer worlds: the saved rows in turn
+    assert "init_from: curriculum rows from policy.pt (mean row 1.50)" in capsys.readouterr().err
+    torch.save({**torch.load(ckpts / "latest.pt", weights_only=True), "ranks": [{"env": {
+        "terrain_level": torch.tensor([1, 0])}}]}, tmp_path / "full.pt")
+    c = PPOTrainer(CurriculumToyEnv(4), small_cfg(tmp_path / "c", init_from=str(tmp_path / "full.pt")))
+    assert c.env.levels.tolist() == [1, 0, 1, 0]
+    fresh = PPOTrainer(CurriculumToyEnv(4), small_cfg(tmp_path / "d", init_from=str(ckpts / "policy.pt"),
+                                                       init_curriculum=False))
+    assert fresh.env.levels.tolist() == [0, 1, 2, 0]
+    # rows of another terrain (a specialist started from the walking policy) leave the env's own, with a notice
+    torch.save({**policy, "curriculum": {"terrain_level": torch.zeros(2), "rows": 5}}, tmp_path / "other.pt")
+    other = PPOTrainer(CurriculumToyEnv(4), small_cfg(tmp_path / "e", init_from=str(tmp_path / "other.pt")))
+    assert other.env.levels.tolist() == [0, 1, 2, 0] and other.iteration == 1
+    assert "init_from: the env's own first curriculum rows (saved for a terrain of 5 rows)" in capsys.readouterr().err
+    # an env without a curriculum ignores the saved rows
+    assert PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "f", init_from=str(ckpts / "policy.pt"))).iteration == 1
+
+
 def test_curve_limits_clip_rare_outliers_only():
     from quadwarp.learn.curves import robust_limits
 

@@ -189,8 +189,8 @@ def test_eval_config_always_terminates_on_the_trunk():
     assert cfg.env.num_envs == 3 and cfg.env.seed == 7 and not cfg.env.domain_rand.enabled
     assert S.eval_config(CONFIGS / "crawl.yaml", 3, "cpu", 0).env.terminations.contact_groups == ("trunk", "thigh")
     # eval rows asks what the training sees: no contact added
-    assert S.eval_config(CONFIGS / "climb.yaml", None, "cpu", 0, always_terminating=()).env.terminations \
-        .contact_groups == ()
+    assert S.eval_config(CONFIGS / "climb.yaml", None, "cpu", 0, False, ["env.terminations.contact_groups=[]"],
+                         always_terminating=()).env.terminations.contact_groups == ()
 
 
 def test_resolve_checkpoint_finds_the_config_of_a_run_or_a_kept_folder(tmp_path):

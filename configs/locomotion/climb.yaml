@@ -63,10 +63,11 @@ env:
 
   terminations:
     episode_length_s: 20.0
-    contact_groups: []       # no contact ends an episode, as in Extreme Parkour (Cheng et al. 2024): contacts are
-                             # penalized (collision), falls end it. With the trunk terminating (to iteration 1462)
-                             # the run stopped in front of every block from 0.2 m on (eval rows, 2026-12-13);
-                             # eval skills still fails a trial on a trunk contact (ALWAYS_TERMINATING)
+    contact_groups: [trunk]  # as leap.yaml. To iteration 1462 too, when, with no stall term yet, the run stopped in
+                             # front of every block from 0.2 m (eval rows, 2026-12-13); then none (contacts only
+                             # penalized) to 1693, and the policy climbed on its belly: eval rows (no trial ends on a
+                             # contact) 6-8/8 to row 4, while eval skills (a trunk contact fails a trial) failed 8-10
+                             # of 10 from 0.30 m by the trunk against the block's face (2026-12-14)
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12

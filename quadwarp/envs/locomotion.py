@@ -295,6 +295,31 @@ class LocomotionEnv(EnvBase):
             torch.as_tensor(state["last_episode_stats"]), state.get("reward_term_names"), list(self.reward_terms)))
         self.episode_length.zero_()  # the reset that follows moves no world on the curriculum
 
+    def curriculum_state(self) -> dict | None:
+        """The curriculum rows alone (``policy.pt`` keeps them, so that a new run started from it with
+        ``ppo.init_from`` goes on where this one was), or None on a terrain without a curriculum."""
+        if not (self.tiles and self.cfg.curriculum.enabled):
+            return None
+        return {"terrain_level": self.terrain_level.cpu(), "rows": int(self.tiles["rows"]),
+                "kinds": list(self.cfg.terrain.kinds)}
+
+    def load_curriculum_state(self, state: dict) -> None:
+        """Put the worlds on the rows of :meth:`curriculum_state` (from another number of worlds: the saved rows in
+        turn); the next reset spawns them there."""
+        if not (self.tiles and self.cfg.curriculum.enabled):
+            raise ValueError("curriculum state: this env has no terrain curriculum")
+        level = torch.as_tensor(state["terrain_level"], dtype=torch.long).flatten()
+        rows = int(self.tiles["rows"])
+        kinds = list(self.cfg.terrain.kinds)
+        if "kinds" in state and list(state["kinds"]) != kinds:
+            raise ValueError(f"curriculum state: saved on terrain {list(state['kinds'])}, this one is {kinds}")
+        if "rows" in state and int(state["rows"]) != rows:
+            raise ValueError(f"curriculum state: saved for a terrain of {int(state['rows'])} rows, this one has {rows}")
+        if level.numel() == 0 or int(level.min()) < 0 or int(level.max()) >= rows:
+            raise ValueError(f"curriculum state: rows must lie in [0, {rows - 1}]")
+        self.terrain_level.copy_(level[torch.arange(self.num_envs) % level.numel()].to(self.device))
+        self.episode_length.zero_()  # the reset that follows moves no world on the curriculum
+
     @property
     def nan_resets(self) -> int:
         """Worlds reported truncated (and reset) because their state went non-finite, so far (reads the device)."""

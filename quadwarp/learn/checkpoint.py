@@ -10,7 +10,8 @@ import torch
 from torchrl.envs import EnvBase
 
 POLICY_KEYS = ("iteration", "total_env_steps", "model", "config")
-"""What ``policy.pt`` holds: the networks (with their normalizers), their counts and config; no optimizer or RNG."""
+"""What ``policy.pt`` holds: the networks (with their normalizers), their counts and config; no optimizer or RNG.
+Beside them, where the env has a curriculum, ``"curriculum"`` (:func:`saved_curriculum`)."""
 
 
 def seed_everything(seed: int) -> None:
@@ -51,3 +52,21 @@ def env_state(env: EnvBase) -> Any:
     if method is None or method is torch.nn.Module.state_dict:
         return None
     return env.state_dict()
+
+
+def curriculum_state(env: EnvBase) -> dict | None:
+    """``env.curriculum_state()`` (its curriculum rows) when the env has one, else None."""
+    method = getattr(env, "curriculum_state", None)
+    return method() if callable(method) else None
+
+
+def saved_curriculum(ckpt: dict) -> dict | None:
+    """The curriculum a checkpoint saved: ``policy.pt``'s ``"curriculum"``, or the first rank's env state of a full
+    checkpoint (``latest.pt``, ``model_<it>.pt``); None if it has none."""
+    if ckpt.get("curriculum") is not None:
+        return ckpt["curriculum"]
+    ranks = ckpt.get("ranks") or [None]
+    env = (ranks[0] or {}).get("env")
+    if isinstance(env, dict) and "terrain_level" in env:
+        return {"terrain_level": env["terrain_level"]}
+    return None

@@ -2,9 +2,10 @@
 
 A GPU run lives on a machine that is given back, and its folder at home (``.gpu/resume/``, ignored) is lost with the
 checkout; a kept folder (``checkpoints/<skill>/``) is committed. It holds ``policy.pt`` (the networks and
-normalizers, ~2 MB; a later run starts from it with ``ppo.init_from``, continuing its iteration and env-step
-counts), ``config.yaml`` of the latest run, and ``metrics.csv`` / ``segments.jsonl`` of every run kept into it, so
-the learning curve and the training time per card (``segments.training_summary``) cover the whole history.
+normalizers and the curriculum rows, ~2 MB; a later run starts from it with ``ppo.init_from``, continuing its
+iteration and env-step counts and its curriculum), ``config.yaml`` of the latest run, and ``metrics.csv`` /
+``segments.jsonl`` of every run kept into it, so the learning curve and the training time per card
+(``segments.training_summary``) cover the whole history.
 
     python -m quadwarp.learn.keep .gpu/resume/leap/20261214-031500 checkpoints/leap
 """
@@ -21,7 +22,7 @@ from pathlib import Path
 import torch
 
 from ..fileio import write_bytes_atomic
-from .checkpoint import POLICY_KEYS
+from .checkpoint import POLICY_KEYS, saved_curriculum
 from .segments import FILE as SEGMENTS
 
 
@@ -79,16 +80,29 @@ def keep_run(run: str | Path, dest: str | Path) -> dict:
     missing = [k for k in POLICY_KEYS if k not in ckpt]
     if missing:
         raise ValueError(f"{src}: not a policy checkpoint (no {' / '.join(missing)})")
+    policy = src.read_bytes()
+    latest = src.parent / "latest.pt"
+    if ckpt.get("curriculum") is None and latest.is_file():
+        # policy.pt of a trainer from before it kept the curriculum rows: they are in the run's full checkpoint
+        curriculum = saved_curriculum(torch.load(latest, map_location="cpu", weights_only=True))
+        if curriculum is not None:
+            ckpt["curriculum"] = curriculum
+            buf = io.BytesIO()
+            torch.save(ckpt, buf)
+            policy = buf.getvalue()
     dest.mkdir(parents=True, exist_ok=True)
     metrics = merge_metrics(dest / "metrics.csv", run / "metrics.csv")
     segments = merge_segments(dest / SEGMENTS, run / SEGMENTS)
-    write_bytes_atomic(dest / "policy.pt", src.read_bytes())
+    write_bytes_atomic(dest / "policy.pt", policy)
     if (run / "config.yaml").is_file():
         write_bytes_atomic(dest / "config.yaml", (run / "config.yaml").read_bytes())
     write_bytes_atomic(dest / "metrics.csv", metrics)
     write_bytes_atomic(dest / SEGMENTS, segments)
+    cur = ckpt.get("curriculum")
+    mean_row = None if cur is None else round(float(torch.as_tensor(cur["terrain_level"]).float().mean()), 2)
     return {"dest": str(dest), "iteration": int(ckpt["iteration"]), "env_steps": int(ckpt["total_env_steps"]),
-            "metrics_rows": metrics.count(b"\n") - 1, "segments": segments.count(b"\n")}
+            "metrics_rows": metrics.count(b"\n") - 1, "segments": segments.count(b"\n"),
+            "curriculum_mean_row": mean_row}
 
 
 def main(argv: list[str] | None = None) -> int:

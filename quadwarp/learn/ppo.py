@@ -26,7 +26,8 @@ from torchrl.objectives.value import GAE
 
 from ..config import from_dict, save_config, to_dict
 from ..fileio import atomic_torch_save
-from .checkpoint import POLICY_KEYS, env_state, rng_state, seed_everything, set_rng_state
+from .checkpoint import (POLICY_KEYS, curriculum_state, env_state, rng_state, saved_curriculum, seed_everything,
+                         set_rng_state)
 from .distributed import all_reduce_grads, distributed_info, resolve_device
 from .metrics import MetricsLog, flatten_scalars, format_row
 from .models import ActorCritic, ModelConfig
@@ -102,10 +103,15 @@ class PPOConfig:
     """Also write TensorBoard events (skipped, with a notice, if tensorboard is not installed)."""
     init_from: str | None = None
     """Start from the networks (weights and normalizers) of this checkpoint (a ``policy.pt`` or a full one), with its
-    iteration and env-step counts so curves continue; optimizer, RNG and episodes start fresh (not an exact
-    resume: use ``--resume`` for that). Under the adaptive schedule the learning rate starts at ``min_lr`` and
-    climbs as the KL allows (a fresh Adam's first steps move every weight by about the learning rate: at 1e-3 the
-    first update of a trained policy reached a KL of 2.8 and undid ~100 iterations). None: random initialization."""
+    iteration and env-step counts so curves continue, and the curriculum rows it saved (``init_curriculum``);
+    optimizer, RNG and episodes start fresh (not an exact resume: use ``--resume`` for that). Under the adaptive
+    schedule the learning rate starts at ``min_lr`` and climbs as the KL allows (a fresh Adam's first steps move
+    every weight by about the learning rate: at 1e-3 the first update of a trained policy reached a KL of 2.8 and
+    undid ~100 iterations). None: random initialization."""
+    init_curriculum: bool = True
+    """With ``init_from``: put the env's worlds on the curriculum rows that checkpoint saved (``policy.pt`` keeps
+    them), so that a new run goes on where the last one was; false, or a checkpoint without them or of another
+    terrain (a specialist started from the walking policy): the env's own first rows (``curriculum.max_init_level``)."""
     cuda_graph: bool = True
     """On CUDA (one process): replay the whole update (every epoch's minibatch steps: loss, backward, gradient clip,
     Adam, KL-adaptive learning rate) from one CUDA graph, captured at the first update. It computes the same as the
@@ -480,6 +486,9 @@ class PPOTrainer:
             atomic_torch_save(state, path.parent / "latest.pt")
             # the networks alone (no optimizer, RNG or env state): small enough to ship and to play
             policy = {k: state[k] for k in POLICY_KEYS}
+            curriculum = curriculum_state(self.env)
+            if curriculum is not None:
+                policy["curriculum"] = curriculum
             atomic_torch_save(policy, path.parent / "policy.pt")
         return path
 
@@ -497,6 +506,17 @@ class PPOTrainer:
         if self.cfg.schedule == "adaptive":  # warm start: see PPOConfig.init_from
             self._set_learning_rate(self.cfg.min_lr)
         self._graph = None
+        curriculum = saved_curriculum(ckpt) if self.cfg.init_curriculum else None
+        load = getattr(self.env, "load_curriculum_state", None)
+        if curriculum is not None and callable(load):
+            try:  # a policy of another terrain (a specialist started from the walking one) leaves the rows alone
+                load(curriculum)
+                level = float(torch.as_tensor(curriculum["terrain_level"]).float().mean())
+                note = f"curriculum rows from {path.name} (mean row {level:.2f})"
+            except ValueError as err:
+                note = f"the env's own first curriculum rows ({err})"
+            if self.rank == 0:
+                print(f"init_from: {note}", file=sys.stderr)
 
     def resume(self, path: str | os.PathLike) -> None:
         """Load a checkpoint; :meth:`learn` then continues as if never interrupted (given the same env)."""
