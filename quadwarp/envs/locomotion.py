@@ -295,10 +295,15 @@ class LocomotionEnv(EnvBase):
             torch.as_tensor(state["last_episode_stats"]), state.get("reward_term_names"), list(self.reward_terms)))
         self.episode_length.zero_()  # the reset that follows moves no world on the curriculum
 
+    @property
+    def has_curriculum(self) -> bool:
+        """Whether the worlds move between terrain rows (a tiled terrain with ``curriculum.enabled``)."""
+        return bool(self.tiles) and self.cfg.curriculum.enabled
+
     def curriculum_state(self) -> dict | None:
         """The curriculum rows alone (``policy.pt`` keeps them, so that a new run started from it with
         ``ppo.init_from`` goes on where this one was), or None on a terrain without a curriculum."""
-        if not (self.tiles and self.cfg.curriculum.enabled):
+        if not self.has_curriculum:
             return None
         return {"terrain_level": self.terrain_level.cpu(), "rows": int(self.tiles["rows"]),
                 "kinds": list(self.cfg.terrain.kinds)}
@@ -306,7 +311,7 @@ class LocomotionEnv(EnvBase):
     def load_curriculum_state(self, state: dict) -> None:
         """Put the worlds on the rows of :meth:`curriculum_state` (from another number of worlds: the saved rows in
         turn); the next reset spawns them there."""
-        if not (self.tiles and self.cfg.curriculum.enabled):
+        if not self.has_curriculum:
             raise ValueError("curriculum state: this env has no terrain curriculum")
         level = torch.as_tensor(state["terrain_level"], dtype=torch.long).flatten()
         rows = int(self.tiles["rows"])
@@ -480,7 +485,7 @@ class LocomotionEnv(EnvBase):
     # ------------------------------------------------------------------------------------------------- reset
     def _update_curriculum(self, done: torch.Tensor) -> None:
         """Move the worlds in ``done`` (ending an episode) up or down a row (masked: no host sync)."""
-        if not (self.tiles and self.cfg.curriculum.enabled):
+        if not self.has_curriculum:
             return
         dist = torch.norm(self.base_pos_w[:, :2] - self.spawn_xy, dim=1)
         up = dist > 0.5 * self.tiles["tile_size_m"]
@@ -500,7 +505,7 @@ class LocomotionEnv(EnvBase):
         stats = torch.stack([k] + [(s * ended).sum() / k for s in self.episode_sums.values()])
         self._last_episode_stats.copy_(torch.where(k > 0, stats, self._last_episode_stats))
         self._update_curriculum(ended)
-        if not (self.tiles and self.cfg.curriculum.enabled):
+        if not self.has_curriculum:
             self.terrain_level.copy_(torch.where(
                 mask, torch.randint(0, self._tile_origins.shape[0], (n,), device=self.device, generator=self.rng),
                 self.terrain_level))

@@ -70,3 +70,8 @@ def saved_curriculum(ckpt: dict) -> dict | None:
     if isinstance(env, dict) and "terrain_level" in env:
         return {"terrain_level": env["terrain_level"]}
     return None
+
+
+def mean_row(curriculum: dict) -> float:
+    """The mean curriculum row of :func:`saved_curriculum`'s dict."""
+    return float(torch.as_tensor(curriculum["terrain_level"]).float().mean())

@@ -22,7 +22,7 @@ from pathlib import Path
 import torch
 
 from ..fileio import write_bytes_atomic
-from .checkpoint import POLICY_KEYS, saved_curriculum
+from .checkpoint import POLICY_KEYS, mean_row, saved_curriculum
 from .segments import FILE as SEGMENTS
 
 
@@ -99,10 +99,9 @@ def keep_run(run: str | Path, dest: str | Path) -> dict:
     write_bytes_atomic(dest / "metrics.csv", metrics)
     write_bytes_atomic(dest / SEGMENTS, segments)
     cur = ckpt.get("curriculum")
-    mean_row = None if cur is None else round(float(torch.as_tensor(cur["terrain_level"]).float().mean()), 2)
     return {"dest": str(dest), "iteration": int(ckpt["iteration"]), "env_steps": int(ckpt["total_env_steps"]),
             "metrics_rows": metrics.count(b"\n") - 1, "segments": segments.count(b"\n"),
-            "curriculum_mean_row": mean_row}
+            "curriculum_mean_row": None if cur is None else round(mean_row(cur), 2)}
 
 
 def main(argv: list[str] | None = None) -> int:

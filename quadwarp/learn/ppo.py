@@ -26,8 +26,8 @@ from torchrl.objectives.value import GAE
 
 from ..config import from_dict, save_config, to_dict
 from ..fileio import atomic_torch_save
-from .checkpoint import (POLICY_KEYS, curriculum_state, env_state, rng_state, saved_curriculum, seed_everything,
-                         set_rng_state)
+from .checkpoint import (POLICY_KEYS, curriculum_state, env_state, mean_row, rng_state, saved_curriculum,
+                         seed_everything, set_rng_state)
 from .distributed import all_reduce_grads, distributed_info, resolve_device
 from .metrics import MetricsLog, flatten_scalars, format_row
 from .models import ActorCritic, ModelConfig
@@ -511,8 +511,7 @@ class PPOTrainer:
         if curriculum is not None and callable(load):
             try:  # a policy of another terrain (a specialist started from the walking one) leaves the rows alone
                 load(curriculum)
-                level = float(torch.as_tensor(curriculum["terrain_level"]).float().mean())
-                note = f"curriculum rows from {path.name} (mean row {level:.2f})"
+                note = f"curriculum rows from {path.name} (mean row {mean_row(curriculum):.2f})"
             except ValueError as err:
                 note = f"the env's own first curriculum rows ({err})"
             if self.rank == 0:
