@@ -308,6 +308,7 @@ def test_curriculum_rows_and_rng_survive_a_checkpoint(tmp_path):
     a.terrain_level.copy_(torch.tensor([2, 1, 0, 2]))
     torch.save(a.state_dict(), tmp_path / "env.pt")
     state = torch.load(tmp_path / "env.pt", weights_only=True)
+    assert state["rows"] == 3 and state["kinds"] == ["flat", "rough"]  # init_from of a full checkpoint checks them
     b = LocomotionEnv(cfg)
     b.load_state_dict(state)
     torch.testing.assert_close(torch.rand(3, generator=b.rng), torch.rand(3, generator=a.rng))

@@ -492,6 +492,12 @@ def test_init_from_continues_the_curriculum_of_the_checkpoint(tmp_path, capsys):
     other = PPOTrainer(CurriculumToyEnv(4), small_cfg(tmp_path / "e", init_from=str(tmp_path / "other.pt")))
     assert other.env.levels.tolist() == [0, 1, 2, 0] and other.iteration == 1
     assert "init_from: the env's own first curriculum rows (saved for a terrain of 5 rows)" in capsys.readouterr().err
+    # so do a full checkpoint's env rows of another terrain (the env state keeps the row count too)
+    torch.save({**torch.load(ckpts / "latest.pt", weights_only=True), "ranks": [{"env": {
+        "terrain_level": torch.tensor([4, 4]), "rows": 5}}]}, tmp_path / "other_full.pt")
+    other = PPOTrainer(CurriculumToyEnv(4), small_cfg(tmp_path / "g", init_from=str(tmp_path / "other_full.pt")))
+    assert other.env.levels.tolist() == [0, 1, 2, 0]
+    assert "saved for a terrain of 5 rows" in capsys.readouterr().err
     # an env without a curriculum ignores the saved rows
     assert PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "f", init_from=str(ckpts / "policy.pt"))).iteration == 1
 

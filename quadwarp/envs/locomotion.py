@@ -278,8 +278,11 @@ class LocomotionEnv(EnvBase):
 
     def state_dict(self, *args, **kwargs) -> dict:
         """What a checkpoint keeps of the env (``PPOTrainer.save``): curriculum rows, the env's random generator, the
-        NaN count and the last episode statistics. The worlds themselves restart their episodes on resume."""
-        return {"terrain_level": self.terrain_level.cpu(), "rng": self.rng.get_state(),
+        NaN count and the last episode statistics, plus the terrain's row count and kinds on a curriculum (so that
+        ``ppo.init_from`` of this file checks them as it does ``policy.pt``'s). The worlds themselves restart their
+        episodes on resume."""
+        curriculum = self.curriculum_state() or {}
+        return {**curriculum, "terrain_level": self.terrain_level.cpu(), "rng": self.rng.get_state(),
                 "nan_count": self._nan_count.cpu(), "last_episode_stats": self._last_episode_stats.cpu(),
                 "reward_term_names": list(self.reward_terms)}
 

@@ -67,8 +67,8 @@ def saved_curriculum(ckpt: dict) -> dict | None:
         return ckpt["curriculum"]
     ranks = ckpt.get("ranks") or [None]
     env = (ranks[0] or {}).get("env")
-    if isinstance(env, dict) and "terrain_level" in env:
-        return {"terrain_level": env["terrain_level"]}
+    if isinstance(env, dict) and "terrain_level" in env:  # rows / kinds where it saved them (see the env's state_dict)
+        return {key: env[key] for key in ("terrain_level", "rows", "kinds") if key in env}
     return None
 
 
