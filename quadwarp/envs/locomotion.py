@@ -281,8 +281,8 @@ class LocomotionEnv(EnvBase):
         NaN count and the last episode statistics, plus the terrain's row count and kinds on a curriculum (so that
         ``ppo.init_from`` of this file checks them as it does ``policy.pt``'s). The worlds themselves restart their
         episodes on resume."""
-        curriculum = self.curriculum_state() or {}
-        return {**curriculum, "terrain_level": self.terrain_level.cpu(), "rng": self.rng.get_state(),
+        curriculum = self.curriculum_state() or {"terrain_level": self.terrain_level.cpu()}
+        return {**curriculum, "rng": self.rng.get_state(),
                 "nan_count": self._nan_count.cpu(), "last_episode_stats": self._last_episode_stats.cpu(),
                 "reward_term_names": list(self.reward_terms)}
 
