@@ -5,6 +5,7 @@ where, is read from the run itself."""
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -56,7 +57,8 @@ def training_summary(run_dir: str | Path) -> dict:
     ``metrics_seconds``, the collection + update time of every iteration in ``metrics.csv`` (also for runs older
     than the segment log, whose cards it cannot name)."""
     cols = read_metrics(run_dir)
-    per_iter = [c + u for c, u in zip(cols.get("collection_s", []), cols.get("learn_s", [])) if c == c and u == u]
+    pairs = zip(cols.get("collection_s", []), cols.get("learn_s", []))
+    per_iter = [c + u for c, u in pairs if not (math.isnan(c) or math.isnan(u))]
     by_device: dict[str, dict] = {}
     segments = read_segments(run_dir)
     for s in segments:
