@@ -225,6 +225,8 @@ def test_eval_cli_parses():
 def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     """One 2-world env on a leap / climb test scene: fixed spawns and outside commands; an untrained checkpoint
     saved from it, then ``quadwarp eval skills`` on that run folder (its own 2-world env)."""
+    import warp as wp
+
     from quadwarp.cli import main
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.ppo import PPOConfig, PPOTrainer
@@ -263,6 +265,8 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert all(-S.SPAWN_GAP_M - 0.1 < r["mean_reach_m"] < 0.0 for r in rows)
     assert {p.name for p in out.iterdir()} == {"skills.json", "skills.md", "skills.png"}
     assert "| 0.45 |" in (out / "skills.md").read_text()
+    assert result["host"]["packages"]["warp-lang"] == wp.config.version and result["host"]["card"] is None
+    assert f"warp-lang {wp.config.version}" in (out / "skills.md").read_text()
     assert (out / "skills.png").read_bytes()[:4] == b"\x89PNG"
     from quadwarp.recording import load_recording
 

@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from .host import host_info, host_text
+
 
 @torch.no_grad()
 def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None = None, seed: int = 0,
@@ -85,7 +87,8 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
             "kinds": list(cfg.env.terrain.kinds), "rows": rows,
             "per_row": per_row, "seed": seed, "speed_mps": float(speed), "time_s": steps * env.step_dt,
             "domain_rand": bool(domain_rand), "pass_distance_m": half, "build_s": round(t_build, 2),
-            "rollout_s": round(time.perf_counter() - t0 - t_build, 2), "results": rows_out}
+            "rollout_s": round(time.perf_counter() - t0 - t_build, 2), "host": host_info(str(env.device)),
+            "results": rows_out}
 
 
 def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
@@ -96,6 +99,7 @@ def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path
     lines = ["# Curriculum rows", "", f"checkpoint `{result['checkpoint']}`, terrain {', '.join(result['kinds'])}, "
              f"{result['per_row']} robots a row, {result['speed_mps']} m/s straight ahead for {result['time_s']:.1f} s, "
              f"passed = beyond {result['pass_distance_m']:.1f} m, seed {result['seed']}, device {result['device']}", "",
+             host_text(result.get("host")), "",
              "| row | difficulty | passed | stopped | reach [m] | failures | passed by kind |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in result["results"]:

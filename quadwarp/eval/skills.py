@@ -31,6 +31,7 @@ import numpy as np
 import torch
 
 from ..terrain.generators import PIT_DEPTH_M
+from .host import host_info, host_text
 from ..terrain.scene import Boxes, HeightField, ObstacleType, Scene
 
 SKILLS: tuple[str, ...] = ("crawl", "climb", "leap", "leap-stop", "climb-back")
@@ -336,7 +337,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
             "boxes_in_physics": _boxes_in_physics(env), "policy_steps": script.step,
             "build_s": round(t_build, 2), "rollout_s": round(time.perf_counter() - t0 - t_build, 2),
-            "skills": results,
+            "host": host_info(str(env.device)), "skills": results,
             "recording": None if recorder is None else str(recorder.save(record, meta={"kind": "eval skills",
                                                                                     "lanes": lanes_spec}))}
 
@@ -366,7 +367,8 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     paths = start_report(result, out, "skills")
     lines = ["# Skill evaluation", "", f"checkpoint `{result['checkpoint']}`, {result['trials']} trials per "
              f"parameter, seed {result['seed']}, {result['speed_mps']} m/s, time limit {result['time_limit_s']} s, "
-             f"domain randomization {'on' if result['domain_rand'] else 'off'}, device {result['device']}", ""]
+             f"domain randomization {'on' if result['domain_rand'] else 'off'}, device {result['device']}", "",
+             host_text(result.get("host")), ""]
     if not result.get("boxes_in_physics", False) and "crawl" in result["skills"]:
         lines += ["Note: the simulator does not collide with boxes, so the crawl slab is seen in the map only.", ""]
     for skill, entry in result["skills"].items():
