@@ -31,8 +31,8 @@ import numpy as np
 import torch
 
 from ..terrain.generators import PIT_DEPTH_M
-from .host import host_info, host_text
 from ..terrain.scene import Boxes, HeightField, ObstacleType, Scene
+from .host import host_info, host_text
 
 SKILLS: tuple[str, ...] = ("crawl", "climb", "leap", "leap-stop", "climb-back")
 """Skill scenarios, in report order."""
