@@ -40,8 +40,10 @@ def host_info(device: str) -> dict:
     """JSON-ready description of the machine an evaluation on ``device`` ran on."""
     import torch
 
+    from ..learn.segments import device_name
+
     dev = str(device)
-    card = torch.cuda.get_device_name(torch.device(dev)) if dev.startswith("cuda") else None
+    card = device_name(dev) if dev.startswith("cuda") else None
     return {"cpu": cpu_model(), "cpu_capability": torch.backends.cpu.get_cpu_capability(), "card": card,
             "torch_threads": torch.get_num_threads(),
             "python": platform.python_version(), "packages": package_versions()}
