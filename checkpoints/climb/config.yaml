@@ -117,7 +117,8 @@ env:
     - 1.1
   terminations:
     episode_length_s: 20.0
-    contact_groups: []
+    contact_groups:
+    - trunk
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12
@@ -184,6 +185,7 @@ ppo:
   log_interval: 10
   tensorboard: true
   init_from: null
+  init_curriculum: true
   cuda_graph: true
   fused_adam: true
   tf32: true
