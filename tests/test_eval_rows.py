@@ -37,3 +37,16 @@ def test_eval_rows_rejects_a_missing_checkpoint(tmp_path):
 
     with pytest.raises(FileNotFoundError):
         evaluate_rows(tmp_path / "nope.pt")
+
+
+def test_a_diverged_world_ends_its_trial_without_counting_its_position():
+    import torch
+
+    from quadwarp.eval.rows import track_step
+
+    f = lambda *v: torch.tensor(v, dtype=torch.bool)  # noqa: E731
+    reach, ended = torch.tensor([1.0, 1.0, 1.0, 3.0]), f(False, False, False, True)
+    dist = torch.tensor([1.5, 1e9, 0.5, 9.0])  # world 1 ran away; world 3 ended before
+    reach, term, div = track_step(reach, ended, dist, f(False, False, True, False), f(False, True, False, True))
+    assert reach.tolist() == [1.5, 1.0, 1.0, 3.0]
+    assert term.tolist() == [False, False, True, False] and div.tolist() == [False, True, False, False]

@@ -126,6 +126,18 @@ def test_scripted_commands_and_success_rules():
     assert s.failed.item() and s.reason[0] == "left_lane"
 
 
+def test_a_diverged_world_fails_and_its_position_is_ignored():
+    lane, s = _script("leap", trials=2)
+    no = torch.zeros(2, dtype=torch.bool)
+    start = torch.tensor([[lane.near_x - 1.0, lane.y, 0.3]] * 2)
+    s.update(start, no, no)
+    away = start.clone()
+    away[:, 0] = 1e9  # both far past the gap in one step: world 1's physics ran away (the env truncates it)
+    s.update(away, no, torch.tensor([False, True]), diverged=torch.tensor([False, True]))
+    assert s.success.tolist() == [True, False] and s.reason[1] == "diverged"
+    assert float(s.max_x[1]) == pytest.approx(float(start[1, 0]))
+
+
 def test_leap_stop_stands_at_the_edge_then_goes():
     lane, s = _script("leap-stop")
     far = torch.tensor([lane.near_x - 1.0])

@@ -65,3 +65,20 @@ def test_segments_log_names_a_bad_line_and_runs_without_one(tmp_path):
         f.write("{not json\n")
     with pytest.raises(ValueError, match="segments.jsonl, line 2: not JSON"):
         read_segments(tmp_path)
+
+
+def test_a_resumed_segment_keeps_the_runs_first_init_from(tmp_path):
+    from quadwarp.config import save_config
+    from quadwarp.learn.train import TrainConfig, config_to_save
+
+    first = TrainConfig()
+    first.ppo.init_from = "/somewhere/checkpoints/crawl/policy.pt"
+    save_config(first, tmp_path / "config.yaml")
+    resumed = TrainConfig()  # the same experiment file, resumed with --resume: no init_from of its own
+    saved = config_to_save(resumed, tmp_path)
+    assert saved.ppo.init_from == "/somewhere/checkpoints/crawl/policy.pt" and resumed.ppo.init_from is None
+    assert saved.env == resumed.env and saved.ppo.learning_rate == resumed.ppo.learning_rate
+    resumed.ppo.init_from = "/elsewhere/policy.pt"  # one given on the command line wins
+    assert config_to_save(resumed, tmp_path).ppo.init_from == "/elsewhere/policy.pt"
+    assert config_to_save(TrainConfig(), None).ppo.init_from is None  # a new run
+    assert config_to_save(TrainConfig(), tmp_path / "no_run").ppo.init_from is None

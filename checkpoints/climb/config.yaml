@@ -184,7 +184,7 @@ ppo:
   timeout_bootstrap: next
   log_interval: 10
   tensorboard: true
-  init_from: null
+  init_from: /work/main/checkpoints/climb/policy.pt
   init_curriculum: true
   cuda_graph: true
   fused_adam: true

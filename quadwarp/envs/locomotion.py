@@ -329,6 +329,12 @@ class LocomotionEnv(EnvBase):
         self.episode_length.zero_()  # the reset that follows moves no world on the curriculum
 
     @property
+    def diverged(self) -> torch.Tensor:
+        """Worlds the last step found diverged (non-finite or runaway state), (N,) bool: reported truncated and
+        reset, their positions that step meaningless (evaluations count them as "diverged", not as moves)."""
+        return self._bad
+
+    @property
     def nan_resets(self) -> int:
         """Worlds reported truncated (and reset) because their state went non-finite, so far (reads the device)."""
         return int(self._nan_count)

@@ -2,9 +2,10 @@
 
 The probe builds the run's own env (its config: terrain kinds, rows, terminations) with ``per_row`` robots on every
 curriculum row, walks them straight ahead at a fixed speed and heading, and records per robot the furthest distance
-from its spawn and the first termination with its cause (the env's ``termination_causes``). A robot that gets past
-half a tile has done what the curriculum promotes for; one that neither gets there nor terminates stopped. This is
-the question a stalled terrain level asks: does the policy fail at a row (and how), or stop in front of it?
+from its spawn and the first termination with its cause (the env's ``termination_causes``, or "diverged" for a
+world whose physics ran away). A robot that gets past half a tile has done what the curriculum promotes for; one
+that neither gets there nor terminates stopped. This is the question a stalled terrain level asks: does the policy
+fail at a row (and how), or stop in front of it?
 """
 
 from __future__ import annotations
@@ -17,6 +18,16 @@ import numpy as np
 import torch
 
 from .host import host_info, host_text
+
+
+def track_step(reach: torch.Tensor, ended: torch.Tensor, dist: torch.Tensor, terminated: torch.Tensor,
+               diverged: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """One step of the probe, all (N,): the furthest distance of the robots still on their trial, and which of them
+    terminate and which diverge now. A diverged world's position (runaway physics) is no move: it ends the trial
+    without counting, as a termination does."""
+    diverged = diverged & ~ended
+    reach = torch.where(ended | diverged, reach, torch.maximum(reach, dist))
+    return reach, terminated & ~ended & ~diverged, diverged
 
 
 @torch.no_grad()
@@ -58,12 +69,13 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
             td = policy.actor(td)
             out = env.step(td)["next"]
             d = torch.norm(env.base_pos_w[:, :2] - start, dim=1).nan_to_num_(nan=0.0)
-            reach = torch.where(ended, reach, torch.maximum(reach, d))
-            newly = out["terminated"].reshape(-1) & ~ended
+            reach, newly, diverged = track_step(reach, ended, d, out["terminated"].reshape(-1), env.diverged)
             idx = torch.nonzero(newly).flatten().tolist()
             for i, c in zip(idx, env.termination_causes(idx) if idx else []):
                 cause[i] = c or "terminated"
-            ended |= newly
+            for i in torch.nonzero(diverged).flatten().tolist():
+                cause[i] = "diverged"
+            ended |= newly | diverged
             td = out
     tiles = env.tiles
     half = 0.5 * float(tiles["tile_size_m"])

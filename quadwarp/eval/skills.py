@@ -207,14 +207,19 @@ class ScriptedCommands:
         return torch.where(self.done, torch.zeros_like(v), v)
 
     def update(self, pos: torch.Tensor, terminated: torch.Tensor, truncated: torch.Tensor,
-               causes: Callable[[list[int]], list[str]] | None = None) -> None:
+               causes: Callable[[list[int]], list[str]] | None = None,
+               diverged: torch.Tensor | None = None) -> None:
         """Advance one policy step with the new base positions (N, 3) and the env's done flags (N,). ``causes``
-        (the env's ``termination_causes``) names why a failing world terminated: "terminated (thigh contact)"."""
+        (the env's ``termination_causes``) names why a failing world terminated: "terminated (thigh contact)".
+        ``diverged`` (N,) (the env's): worlds whose physics ran away this step; they fail as "diverged", their
+        positions ignored."""
         self.step += 1
         live = ~self.done
         x, y = pos[:, 0], pos[:, 1]
-        self.max_x = torch.where(live & torch.isfinite(x), torch.maximum(self.max_x, x), self.max_x)
-        newly = live & ~self.crossed & (x > self.far + CROSS_MARGIN_M)
+        div = live & (diverged if diverged is not None else torch.zeros_like(live))
+        moving = live & ~div & torch.isfinite(x)
+        self.max_x = torch.where(moving, torch.maximum(self.max_x, x), self.max_x)
+        newly = moving & ~self.crossed & (x > self.far + CROSS_MARGIN_M)
         self.cross_x = torch.where(newly, x, self.cross_x)
         self.crossed |= newly
         self.back_steps += (live & self.back & self.crossed).long()
@@ -222,13 +227,14 @@ class ScriptedCommands:
         ok |= live & self.back & (self.back_steps >= round(BACK_TIME_S / self.dt))
         back_short = ok & self.back & (self.cross_x - x < BACK_DISTANCE_M)
         bad_lane = (y - self.lane_y).abs() > LANE_TOLERANCE_M
-        fail = live & (terminated | truncated | bad_lane | ~torch.isfinite(pos).all(1) | back_short)
+        fail = live & (terminated | truncated | bad_lane | ~torch.isfinite(pos).all(1) | back_short | div)
         timeout = live & ~ok & ~fail & (self.step >= self.limit_steps)
         ended = torch.nonzero(fail | timeout).flatten().tolist()
         term = [i for i in ended if bool(terminated[i])]
         why = dict(zip(term, causes(term))) if causes is not None and term else {}
         for i in ended:
-            self.reason[i] = ((f"terminated ({why[i]})" if why.get(i) else "terminated") if i in term
+            self.reason[i] = ("diverged" if bool(div[i]) else
+                              (f"terminated ({why[i]})" if why.get(i) else "terminated") if i in term
                               else "left_lane" if bool(bad_lane[i]) else "did_not_walk_back" if bool(back_short[i])
                               else "truncated" if bool(truncated[i]) else "timeout")
         ok &= ~fail
@@ -311,7 +317,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             td = policy.actor(td)
             out = env.step(td)["next"]
             script.update(env.base_pos_w, out["terminated"].reshape(-1), out["truncated"].reshape(-1),
-                          env.termination_causes)
+                          env.termination_causes, env.diverged)
             if recorder is not None:
                 recorder.step(out["reward"], out["terminated"].reshape(-1), out["truncated"].reshape(-1))
             if bool(script.done.all()):

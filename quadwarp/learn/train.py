@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import torch
+import yaml
 
 from ..config import load_config, to_dict
 from ..envs.config import LocomotionEnvConfig
@@ -44,6 +45,16 @@ def resolve(config: str | Path | None, overrides: list[str], num_envs: int | Non
     return cfg
 
 
+def config_to_save(cfg: TrainConfig, run_dir: Path | None) -> TrainConfig:
+    """What a segment writes to its run's ``config.yaml``: ``cfg``, except that a resumed segment with no
+    ``ppo.init_from`` of its own keeps the one the run began with (where its first weights came from)."""
+    old = run_dir / "config.yaml" if run_dir is not None else None
+    if cfg.ppo.init_from or old is None or not old.is_file():
+        return cfg
+    first = ((yaml.safe_load(old.read_text()) or {}).get("ppo") or {}).get("init_from")
+    return replace(cfg, ppo=replace(cfg.ppo, init_from=first)) if first else cfg
+
+
 def run_training(cfg: TrainConfig, resume: str | Path | None = None, time_budget_s: float | None = None,
                  viewer: dict | None = None, stop_at: float | None = None) -> Path:
     """Train (or continue ``resume``: a run folder or a checkpoint); returns the run folder.
@@ -69,7 +80,7 @@ def run_training(cfg: TrainConfig, resume: str | Path | None = None, time_budget
             raise FileNotFoundError(ckpt)
         run_dir = ckpt.parent.parent
     env = LocomotionEnv(cfg.env)
-    trainer = PPOTrainer(env, cfg.ppo, run_dir=run_dir, save_config_obj=cfg)
+    trainer = PPOTrainer(env, cfg.ppo, run_dir=run_dir, save_config_obj=config_to_save(cfg, run_dir))
     if ckpt is not None:
         trainer.resume(ckpt)
     live = None
