@@ -8,13 +8,19 @@ import numpy as np
 import torch
 
 
+def host_copy(t: torch.Tensor) -> np.ndarray:
+    """A NumPy copy of ``t``: on the CPU ``.cpu().numpy()`` shares the env's buffer, which the next step overwrites
+    (every recorded frame would show the last one)."""
+    return t.detach().to("cpu", copy=True).numpy()
+
+
 def env_frame(env, max_robots: int) -> dict[str, np.ndarray]:
     """The first ``max_robots`` robots' base poses (B, 7) [m, quat xyzw], joint angles (B, 12), and robot 0's
-    multi-layer map (L, NX, NY) in world z [m], as NumPy arrays."""
+    multi-layer map (L, NX, NY) in world z [m], as NumPy arrays of their own."""
     b = min(max_robots, env.num_envs)
     poses = torch.cat([env.base_pos_w[:b], env.base_quat_w[:b]], dim=1)
-    return {"poses": poses.detach().cpu().numpy(), "joint_angles": env.joint_pos[:b].detach().cpu().numpy(),
-            "map": env.map.torch()[0].detach().cpu().numpy()}
+    return {"poses": host_copy(poses), "joint_angles": host_copy(env.joint_pos[:b]),
+            "map": host_copy(env.map.torch()[0])}
 
 
 class LiveView:
@@ -58,7 +64,7 @@ class EpisodeRecorder:
         t = len(self.frames)
         self.frames.append(env_frame(self.env, self.max_robots))
         b = self.frames[-1]["poses"].shape[0]
-        self.rewards.append(reward.reshape(-1)[:b].detach().cpu().numpy())
+        self.rewards.append(host_copy(reward.reshape(-1)[:b]))
         for kind, mask in (("termination", terminated), ("timeout", truncated & ~terminated)):
             for r in torch.nonzero(mask.reshape(-1)[:b]).reshape(-1).tolist():
                 self.events.append({"step": t, "robot": int(r), "kind": kind})
