@@ -226,13 +226,47 @@ def test_specs_shapes_and_standing_height(env):
     assert torch.equal(R.feet_in_pit(env), torch.zeros(2))
     # the evaluation's termination causes: none while standing, then each condition named (state set by hand)
     assert env.termination_causes([0, 1]) == ["", ""]
-    saved = [t.clone() for t in (env.contact_force_norm, env.projected_gravity, env.base_height)]
+    saved = [t.clone() for t in (env.contact_force_norm, env.projected_gravity, env.fall_height)]
     env.contact_force_norm[1, env.shape_groups["thigh"][0]] = 50.0
     env.projected_gravity[0, 2] = 0.0
-    env.base_height[1] = 0.05
+    env.fall_height[1] = 0.05
     assert env.termination_causes([0, 1]) == ["tilted", "thigh contact + base low"]
-    for t, v in zip((env.contact_force_norm, env.projected_gravity, env.base_height), saved):
+    for t, v in zip((env.contact_force_norm, env.projected_gravity, env.fall_height), saved):
         t.copy_(v)
+
+
+@pytest.mark.slow
+def test_base_low_measures_from_the_lowest_ground_under_the_trunk(env):
+    """The field's raised quarter (x > 3.1, y < 2.9) is a 0.15 m step: a base just past its edge is measured from
+    the low ground behind it, one well inside from the step's top, whatever its heading."""
+    xy = torch.tensor([[3.15, 1.5], [3.5, 1.5], [3.5, 1.5], [1.5, 1.5], [3.35, 1.5]])
+    yaw = torch.tensor([0.0, 0.0, math.pi / 2, 0.3, 0.0])
+    # the last base is 0.25 m past the edge: its back point (0.2 m behind) is on the step, the low ground is not
+    torch.testing.assert_close(env.lowest_ground(xy, yaw), torch.tensor([0.0, STEP_Z, STEP_Z, 0.0, STEP_Z]),
+                               atol=0.011, rtol=0)
+    assert env.ground_height(xy[:1, 0], xy[:1, 1]) > STEP_Z - 0.011  # under the base alone: the step's top
+    td = env.reset()
+    env.step(td.set("action", torch.zeros(2, 12)))
+    torch.testing.assert_close(env.fall_height, env.base_pos_w[:, 2] - env.lowest_ground(env.base_pos_w[:, :2],
+                                                                                          env.base_yaw))
+
+
+@pytest.mark.slow
+def test_randomization_reports_the_draws_the_sim_holds(env):
+    env.reset()
+    r = env.randomization()
+    dr = env.cfg.domain_rand
+    assert set(r) == {"friction", "added_base_mass_kg", "motor_strength", "motor_latency_s", "map_latency_s",
+                      "motor_offset_rad"} and all(v.shape == (2,) for v in r.values())
+    for key, lo_hi in (("friction", dr.friction), ("added_base_mass_kg", dr.added_base_mass_kg),
+                       ("motor_strength", dr.motor_strength), ("map_latency_s", dr.map_latency_s)):
+        assert ((r[key] >= lo_hi[0] - 1e-6) & (r[key] <= lo_hi[1] + 1e-6)).all(), key
+    sim = env.sim  # the values the physics model has, not only drawn
+    mu = sim.model.shape_material_mu.numpy()[: 2 * sim.shape_stride].reshape(2, -1)[:, env.feet_idx.cpu().numpy()]
+    np.testing.assert_allclose(mu, r["friction"].numpy()[:, None].repeat(4, 1), rtol=1e-6)
+    mass = sim.model.body_mass.numpy().reshape(2, -1)[:, 0]
+    np.testing.assert_allclose(mass - sim._nominal_base_mass, r["added_base_mass_kg"].numpy(), atol=1e-5)
+    torch.testing.assert_close(r["motor_latency_s"], env.motor_latency_steps.float() * env.cfg.sim.physics_dt)
 
 
 @pytest.mark.slow

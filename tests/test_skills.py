@@ -126,6 +126,20 @@ def test_scripted_commands_and_success_rules():
     assert s.failed.item() and s.reason[0] == "left_lane"
 
 
+def test_factor_split_names_the_half_the_failures_share():
+    success = np.array([False, False, True, True, True, True])
+    friction = np.array([0.3, 0.4, 0.5, 1.2, 1.5, 1.7])  # the two failures drew the lowest friction
+    f = S.factor_split(success, friction)
+    assert f == {"split": 0.85, "low": pytest.approx(1 / 3, abs=1e-3), "high": 1.0, "n_low": 3, "n_high": 3}
+    ties = S.factor_split(success, np.zeros(6))  # one value (a latency of 0 for all): one half, the other empty
+    assert (ties["low"], ties["high"], ties["n_low"]) == (pytest.approx(4 / 6, abs=1e-3), None, 6)
+    entry = {"param_name": "gap_width_m", "results": [{"param": 0.45, "by_factor": {"friction": f,
+                                                                                    "map_latency_s": ties}}]}
+    lines = S.factor_table(entry)
+    assert lines[2] == "| gap_width_m | friction | map_latency_s |" and lines[4] == "| 0.45 | 0.33 / 1.00 | 0.67 / - |"
+    assert S.factor_table({"param_name": "w", "results": [{"param": 0.2, "by_factor": {}}]}) == []
+
+
 def test_a_diverged_world_fails_and_its_position_is_ignored():
     lane, s = _script("leap", trials=2)
     no = torch.zeros(2, dtype=torch.bool)

@@ -71,6 +71,8 @@ env:
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12
+    low_base_footprint_m: [0.2, 0.1]  # "base low" from the lowest ground under the trunk (the default): a base just
+                             # past a block's edge, rear feet down, is not low (2026-12-21, ninth)
     terrain_margin_m: 0.5
 
   terrain:

@@ -22,7 +22,9 @@ def register(sub) -> None:
                     "0.35-0.18 m (crawl). One robot per trial world, all trials at once; scripted commands "
                     "(forward along the lane; leap-stop: stand 1 s at the gap edge; climb-back: walk back after "
                     "crossing). Success = base beyond the obstacle's far side without a terminating contact or fall "
-                    "within the time limit. Prints JSON; writes skills.json, skills.md and skills.png to --out.")
+                    "within the time limit. Prints JSON; writes skills.json, skills.md and skills.png to --out; "
+                    "skills.md also splits each parameter's success rate by the trials' domain-randomization draws "
+                    "(friction, base mass, motor strength, latencies, offsets: which draws the failures share).")
     s.add_argument("path", metavar="RUN_OR_CHECKPOINT", help="a run folder of quadwarp train (its latest.pt) or a .pt")
     s.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted path (env.*, ppo.*)")
     s.add_argument("--skill", default="all", choices=["crawl", "climb", "leap", "leap-stop", "climb-back", "all"],

@@ -124,7 +124,12 @@ class TerminationsConfig:
     max_gravity_z: float = -0.5
     """Fall when the projected gravity z exceeds this (tilt beyond 60 degrees)."""
     min_base_height_m: float = 0.12
-    """Fall when the base is lower than this above the ground under it [m]."""
+    """Fall when the base is lower than this above the lowest ground under the trunk's footprint [m]."""
+    low_base_footprint_m: tuple[float, float] = (0.2, 0.1)
+    """Half length and half width of the trunk's footprint [m] (base frame) whose lowest ground "base low" measures
+    from (the centre, front, back and side points); (0, 0): the ground under the base only. A base that has just
+    crossed a block's edge, front feet up, rear feet down, is over the block's top but not low: measured from under
+    the base alone, 40 of 100 trials at 0.30 m of the kept climb policy ended there (2026-12-21, ninth)."""
     min_base_z_m: float | None = None
     """Fall when the base is lower than this in the world [m] (None: off). On terrain walked at z = 0 (the gap
     tiles) 0.0 ends an episode that drops into a pit deeper than the base stands (~0.3 m), where a robot could

@@ -124,6 +124,10 @@ class LocomotionEnv(EnvBase):
         self.joint_pos, self.joint_vel = sim.joint_pos, sim.joint_vel
         self.base_lin_vel, self.base_ang_vel, self.projected_gravity = z(n, 3), z(n, 3), z(n, 3)
         self.base_yaw, self.base_height, self.heading_error = z(n), z(n), z(n)
+        self.fall_height = z(n)
+        """Base height above the lowest ground under the trunk's footprint (``lowest_ground``): "base low"."""
+        hl, hw = cfg.terminations.low_base_footprint_m
+        self._low_base_points = torch.tensor([[0.0, 0.0], [hl, 0.0], [-hl, 0.0], [0.0, hw], [0.0, -hw]], **f32)
         self.joint_acc, self.torques, self.last_joint_vel = z(n, nj), z(n, nj), z(n, nj)
         self.actions, self.prev_actions = z(n, nj), z(n, nj)
         self.commands, self.heading_target = z(n, 3), z(n)
@@ -196,9 +200,14 @@ class LocomotionEnv(EnvBase):
         if cfg.map.floor_m is not None and not cfg.map.floor_m < 0:
             raise ValueError(f"env.map.floor_m must be negative (below the base) or null, got {cfg.map.floor_m}")
         self.map_floor_m = cfg.map.floor_m
+        self.added_base_mass_kg = z(n)
+        self.foot_friction = torch.full((n,), float("nan"), **f32)
+        """The feet's friction coefficient per world (nan: the model's, domain randomization off)."""
         if dr.enabled:
-            sim.set_base_mass_offset(self._uniform(n, dr.added_base_mass_kg))
-            sim.set_friction(list(feet), self._uniform(n, dr.friction))
+            self.added_base_mass_kg.copy_(self._uniform(n, dr.added_base_mass_kg))
+            self.foot_friction.copy_(self._uniform(n, dr.friction))
+            sim.set_base_mass_offset(self.added_base_mass_kg)
+            sim.set_friction(list(feet), self.foot_friction)
             self.kp_scale.copy_(self._uniform(n, dr.motor_strength))
             sim.set_pd_scale(self.kp_scale)
 
@@ -340,6 +349,18 @@ class LocomotionEnv(EnvBase):
         return int(self._nan_count)
 
     # ------------------------------------------------------------------------------------------------- helpers
+    def randomization(self) -> dict[str, torch.Tensor]:
+        """Each world's Table I draws for its current episode, (N,) each: foot friction, added base mass [kg], motor
+        strength, motor and map latency [s] and the mean |motor offset| [rad]; empty with domain randomization off.
+        Latencies and offsets are drawn again at each reset, the others once."""
+        if not self.cfg.domain_rand.enabled:
+            return {}
+        return {"friction": self.foot_friction, "added_base_mass_kg": self.added_base_mass_kg,
+                "motor_strength": self.kp_scale,
+                "motor_latency_s": self.motor_latency_steps.float() * self.cfg.sim.physics_dt,
+                "map_latency_s": self.map_latency_steps.float() * self.step_dt,
+                "motor_offset_rad": self.motor_offset.abs().mean(1)}
+
     def _uniform(self, n: int, rng: tuple[float, float], *shape: int) -> torch.Tensor:
         return torch.empty(n, *shape, device=self.device).uniform_(float(rng[0]), float(rng[1]), generator=self.rng)
 
@@ -362,6 +383,13 @@ class LocomotionEnv(EnvBase):
             z = (1 - fu) * (1 - fv) * h00 + fu * (1 - fv) * h10 + (1 - fu) * fv * h01 + fu * fv * h11
         return torch.where(inside, z, torch.full_like(z, self.scene.void_z))
 
+    def lowest_ground(self, xy: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+        """The lowest ground [m] (N,) under the footprint ``terminations.low_base_footprint_m`` of bases at ``xy``
+        (N, 2) heading ``yaw`` (N,): the least of the ground at the centre and at the front, back and side points."""
+        c, s = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
+        fx, fy = self._low_base_points[:, 0], self._low_base_points[:, 1]
+        return self.ground_height(xy[:, :1] + c * fx - s * fy, xy[:, 1:] + s * fx + c * fy).amin(1)
+
     def _refresh_state(self) -> None:
         """Base-frame velocities, gravity, heading, heights and contacts from the sim's views."""
         q = self.base_quat_w
@@ -371,6 +399,7 @@ class LocomotionEnv(EnvBase):
         self.base_yaw.copy_(obs.quat_yaw(q))
         p = self.base_pos_w
         self.base_height.copy_(p[:, 2] - self.ground_height(p[:, 0], p[:, 1]))
+        self.fall_height.copy_(p[:, 2] - self.lowest_ground(p[:, :2], self.base_yaw))
         torch.norm(self.sim.shape_force, dim=-1, out=self.contact_force_norm)
         calf = self.sim.body_q[:, self._feet_body]  # (N, 4, 7): the poses of the bodies carrying the feet
         self.feet_pos_w.copy_(calf[..., :3] + obs.quat_rotate(calf[..., 3:], self._feet_offset.expand_as(
@@ -435,7 +464,7 @@ class LocomotionEnv(EnvBase):
         flags = [(f"{g} contact", (self.contact_force_norm[idx][:, self.shape_groups[g]] > t.contact_threshold_n)
                   .any(1)) for g in t.contact_groups]
         flags += [("tilted", self.projected_gravity[idx, 2] > t.max_gravity_z),
-                  ("base low", self.base_height[idx] < t.min_base_height_m)]
+                  ("base low", self.fall_height[idx] < t.min_base_height_m)]
         if t.min_base_z_m is not None:
             flags.append(("base below z", self.base_pos_w[idx, 2] < t.min_base_z_m))
         hold = torch.stack([f for _, f in flags], 1).cpu().tolist()
@@ -681,7 +710,7 @@ class LocomotionEnv(EnvBase):
         self._apply_commands(self._due)
         t = self.cfg.terminations
         contact_term = (self.contact_force_norm[:, self._term_contact_idx] > t.contact_threshold_n).any(1)
-        fall = (self.projected_gravity[:, 2] > t.max_gravity_z) | (self.base_height < t.min_base_height_m)
+        fall = (self.projected_gravity[:, 2] > t.max_gravity_z) | (self.fall_height < t.min_base_height_m)
         if t.min_base_z_m is not None:
             fall |= self.base_pos_w[:, 2] < t.min_base_z_m
         x0, y0, x1, y1 = self._hf_extent

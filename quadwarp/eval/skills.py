@@ -15,7 +15,9 @@ time limit. Terminating contacts are those of the policy's training config plus 
 so a specialist trained without contact terminations (climb.yaml) still fails a trial by landing on its belly.
 Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes"]``. Beside the success rate,
 ``mean_reach_m`` says how far the trials got: the furthest base x minus the obstacle's near side, averaged
-(negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress.
+(negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress, and ``by_factor``
+splits the success rate at the median of each domain-randomization draw (``factor_split``): whether the failures
+are the low-friction or the high-latency trials, or spread over all.
 """
 
 from __future__ import annotations
@@ -309,6 +311,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
 
     recorder = EpisodeRecorder(env) if record is not None else None
     td = env.reset()
+    factors = {k: v.cpu().numpy().copy() for k, v in env.randomization().items()}  # the trials' draws
     steps = int(script.limit_steps.max())
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(steps):
@@ -338,7 +341,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "successes": int(success[w].sum()), "trials": int(w.sum()),
                                  "mean_time_s": round(float(ts.mean()), 3) if len(ts) else None,
                                  "mean_reach_m": round(float(np.mean(max_x[w] - lane.near_x)), 3),
-                                 "failures": reasons})
+                                 "failures": reasons,
+                                 "by_factor": {k: factor_split(success[w], v[w]) for k, v in factors.items()}})
     return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
             "boxes_in_physics": _boxes_in_physics(env), "policy_steps": script.step,
@@ -346,6 +350,19 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             "host": host_info(str(env.device)), "skills": results,
             "recording": None if recorder is None else str(recorder.save(record, meta={"kind": "eval skills",
                                                                                     "lanes": lanes_spec}))}
+
+
+def factor_split(success: np.ndarray, values: np.ndarray) -> dict[str, Any]:
+    """Success rates of the trials in the lower and the upper half of one randomized factor's ``values`` (split at
+    their median; ties go to the lower half), with the halves' sizes: which draws the failures share."""
+    split = float(np.median(values))
+    low = values <= split
+
+    def rate(m: np.ndarray) -> float | None:
+        return round(float(success[m].mean()), 3) if m.any() else None
+
+    return {"split": round(split, 4), "low": rate(low), "high": rate(~low), "n_low": int(low.sum()),
+            "n_high": int((~low).sum())}
 
 
 def _boxes_in_physics(env) -> bool:
@@ -368,8 +385,27 @@ def failures_text(failures: dict[str, int]) -> str:
     return ", ".join(f"{k} {v}" for k, v in sorted(failures.items())) or "-"
 
 
+def factor_table(entry: dict[str, Any]) -> list[str]:
+    """Markdown lines: per parameter, the success rate in the lower / upper half of each randomized factor (none
+    without domain randomization)."""
+    names = list(entry["results"][0].get("by_factor", {})) if entry["results"] else []
+    if not names:
+        return []
+
+    def cell(f: dict[str, Any]) -> str:
+        return " / ".join("-" if f[h] is None else f"{f[h]:.2f}" for h in ("low", "high"))
+
+    lines = ["Success rate of the trials whose draw lay in the lower / upper half (split at the median) of each "
+             "randomized factor:", "", f"| {entry['param_name']} | " + " | ".join(names) + " |",
+             "| --- |" + " --- |" * len(names)]
+    lines += [f"| {r['param']:.2f} | " + " | ".join(cell(r["by_factor"][k]) for k in names) + " |"
+              for r in entry["results"]]
+    return lines + [""]
+
+
 def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
-    """Write skills.json, skills.md (a table per skill) and skills.png (success vs parameter) into ``out``."""
+    """Write skills.json, skills.md (a table per skill, then its split by randomized factor: ``factor_table``) and
+    skills.png (success vs parameter) into ``out``."""
     paths = start_report(result, out, "skills")
     lines = ["# Skill evaluation", "", f"checkpoint `{result['checkpoint']}`, {result['trials']} trials per "
              f"parameter, seed {result['seed']}, {result['speed_mps']} m/s, time limit {result['time_limit_s']} s, "
@@ -388,6 +424,7 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
             lines.append(f"| {r['param']:.2f} | {r['successes']}/{r['trials']} | {r['success_rate']:.2f} | {t} | "
                          f"{'-' if reach is None else f'{reach:+.2f}'} | {fails} |")
         lines.append("")
+        lines += factor_table(entry)
     paths["md"].write_text("\n".join(lines))
 
     import matplotlib
