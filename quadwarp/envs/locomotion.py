@@ -383,12 +383,17 @@ class LocomotionEnv(EnvBase):
             z = (1 - fu) * (1 - fv) * h00 + fu * (1 - fv) * h10 + (1 - fu) * fv * h01 + fu * fv * h11
         return torch.where(inside, z, torch.full_like(z, self.scene.void_z))
 
-    def lowest_ground(self, xy: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
-        """The lowest ground [m] (N,) under the footprint ``terminations.low_base_footprint_m`` of bases at ``xy``
-        (N, 2) heading ``yaw`` (N,): the least of the ground at the centre and at the front, back and side points."""
+    def footprint_ground(self, xy: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+        """The ground [m] (N, 5) under bases at ``xy`` (N, 2) heading ``yaw`` (N,): at the centre (column 0) and at
+        the front, back and side points of the footprint ``terminations.low_base_footprint_m``."""
         c, s = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
         fx, fy = self._low_base_points[:, 0], self._low_base_points[:, 1]
-        return self.ground_height(xy[:, :1] + c * fx - s * fy, xy[:, 1:] + s * fx + c * fy).amin(1)
+        return self.ground_height(xy[:, :1] + c * fx - s * fy, xy[:, 1:] + s * fx + c * fy)
+
+    def lowest_ground(self, xy: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+        """The lowest ground [m] (N,) under the footprint of bases at ``xy`` heading ``yaw``: "base low" measures
+        from it."""
+        return self.footprint_ground(xy, yaw).amin(1)
 
     def _refresh_state(self) -> None:
         """Base-frame velocities, gravity, heading, heights and contacts from the sim's views."""
@@ -398,8 +403,9 @@ class LocomotionEnv(EnvBase):
         self.projected_gravity.copy_(obs.quat_rotate_inverse(q, self._gravity.expand_as(self.base_lin_vel)))
         self.base_yaw.copy_(obs.quat_yaw(q))
         p = self.base_pos_w
-        self.base_height.copy_(p[:, 2] - self.ground_height(p[:, 0], p[:, 1]))
-        self.fall_height.copy_(p[:, 2] - self.lowest_ground(p[:, :2], self.base_yaw))
+        ground = self.footprint_ground(p[:, :2], self.base_yaw)  # one lookup for both heights
+        self.base_height.copy_(p[:, 2] - ground[:, 0])
+        self.fall_height.copy_(p[:, 2] - ground.amin(1))
         torch.norm(self.sim.shape_force, dim=-1, out=self.contact_force_norm)
         calf = self.sim.body_q[:, self._feet_body]  # (N, 4, 7): the poses of the bodies carrying the feet
         self.feet_pos_w.copy_(calf[..., :3] + obs.quat_rotate(calf[..., 3:], self._feet_offset.expand_as(
