@@ -148,6 +148,18 @@ def test_substep_action_lag():
     assert lag.tolist() == [[0, 0, 0, 0], [1, 0, 0, 0], [1, 1, 1, 1], [2, 2, 1, 1]]
 
 
+def test_log_uniform_draws_put_more_worlds_at_low_friction():
+    from quadwarp.envs.locomotion import log_uniform
+
+    g = torch.Generator().manual_seed(0)
+    x = log_uniform(20000, (0.25, 1.75), g).numpy()
+    assert x.min() >= 0.25 and x.max() <= 1.75
+    np.testing.assert_allclose(np.median(x), math.sqrt(0.25 * 1.75), rtol=0.02)  # uniform's median: 1.0
+    np.testing.assert_allclose((x < 0.6).mean(), math.log(0.6 / 0.25) / math.log(7.0), atol=0.015)
+    with pytest.raises(ValueError, match="0 < low"):
+        log_uniform(4, (0.0, 1.0), g)
+
+
 def test_walk_yaml_is_the_defaults_and_overrides_apply():
     from quadwarp.learn.train import TrainConfig, resolve
 
@@ -183,7 +195,9 @@ def env():
     scene = Scene(HeightField((0.0, 0.0), 0.1, h), spawns=np.array([[*LOW_XY, 0.0], [*HIGH_XY, STEP_Z]]))
     from quadwarp.learn.train import resolve
 
-    cfg = resolve(WALK, ["env.num_envs=2", "env.curriculum.spawn_jitter_m=0.0"], device="cpu").env
+    # friction drawn log-uniformly (leap.yaml's lever): test_randomization_reports_the_draws_the_sim_holds checks it
+    cfg = resolve(WALK, ["env.num_envs=2", "env.curriculum.spawn_jitter_m=0.0",
+                         "env.domain_rand.friction_log_uniform=true"], device="cpu").env
     return LocomotionEnv(cfg, scene=scene)
 
 

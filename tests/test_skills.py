@@ -214,6 +214,9 @@ def test_eval_config_always_terminates_on_the_trunk():
     assert cfg.env.terminations.contact_groups == ("trunk",)
     assert cfg.env.num_envs == 3 and cfg.env.seed == 7 and not cfg.env.domain_rand.enabled
     assert S.eval_config(CONFIGS / "crawl.yaml", 3, "cpu", 0).env.terminations.contact_groups == ("trunk", "thigh")
+    # Table I's uniform friction, whatever the training drew
+    cfg = S.eval_config(CONFIGS / "leap.yaml", 3, "cpu", 0, True, ["env.domain_rand.friction=[0.3,0.9]"])
+    assert not cfg.env.domain_rand.friction_log_uniform and cfg.env.domain_rand.friction == (0.3, 0.9)
     # eval rows asks what the training sees: no contact added
     assert S.eval_config(CONFIGS / "climb.yaml", None, "cpu", 0, False, ["env.terminations.contact_groups=[]"],
                          always_terminating=()).env.terminations.contact_groups == ()
@@ -289,6 +292,10 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert all(0.0 <= r["success_rate"] <= 1.0 for r in rows)
     # 0.3 s from SPAWN_GAP_M before the gap: no trial reaches it, and the reach says so
     assert all(-S.SPAWN_GAP_M - 0.1 < r["mean_reach_m"] < 0.0 for r in rows)
+    f = rows[1]["at_failure"]  # the timed-out trial's last step: short of the gap, standing, level
+    assert f["failed"] == 1 and -S.SPAWN_GAP_M - 0.1 < f["base_x_m"] < 0.0 and 0.15 < f["base_height_m"] < 0.45
+    assert abs(f["pitch_deg"]) < 20.0 and f["front_foot_x_m"] > f["base_x_m"]
+    assert "State of the failed trials" in (out / "skills.md").read_text()
     assert {p.name for p in out.iterdir()} == {"skills.json", "skills.md", "skills.png"}
     assert "| 0.45 |" in (out / "skills.md").read_text()
     assert result["host"]["packages"]["warp-lang"] == wp.config.version and result["host"]["card"] is None

@@ -59,6 +59,9 @@ env:
     enabled: true
     added_base_mass_kg: [-2.0, 2.0]
     friction: [0.25, 1.75]
+    friction_log_uniform: true   # more low-friction worlds (45% below 0.6, not 23%): the 100-trial misses at 0.45 m
+                             # were mostly take-offs on low friction (73/100 on 0.25-0.6, 97/100 on 1.0-1.75,
+                             # 2026-12-21); new from then, its kept policy drew uniformly; evaluations draw uniformly
     motor_latency_s: [0.0, 0.03]
     map_latency_s: [0.06, 0.12]
     motor_offset_rad: [-0.02, 0.02]

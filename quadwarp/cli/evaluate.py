@@ -24,7 +24,9 @@ def register(sub) -> None:
                     "crossing). Success = base beyond the obstacle's far side without a terminating contact or fall "
                     "within the time limit. Prints JSON; writes skills.json, skills.md and skills.png to --out; "
                     "skills.md also splits each parameter's success rate by the trials' domain-randomization draws "
-                    "(friction, base mass, motor strength, latencies, offsets: which draws the failures share).")
+                    "(friction, base mass, motor strength, latencies, offsets: which draws the failures share) "
+                    "and gives the failed trials' median state at their last step (base x from the obstacle, "
+                    "height, pitch, front-most and highest foot).")
     s.add_argument("path", metavar="RUN_OR_CHECKPOINT", help="a run folder of quadwarp train (its latest.pt) or a .pt")
     s.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted path (env.*, ppo.*)")
     s.add_argument("--skill", default="all", choices=["crawl", "climb", "leap", "leap-stop", "climb-back", "all"],

@@ -101,6 +101,9 @@ class DomainRandConfig:
     """Mass added to the trunk, per world, sampled once at start [kg] (inertia scaled with it)."""
     friction: tuple[float, float] = (0.25, 1.75)
     """Foot friction coefficient, per world, sampled once at start (feet have MuJoCo priority over the ground)."""
+    friction_log_uniform: bool = False
+    """Draw the friction log-uniformly in its range, a training lever: more low-friction worlds (on [0.25, 1.75]
+    the median moves from 1.0 to 0.66, the share below 0.6 from 23% to 45%). The evaluations draw uniformly."""
     motor_latency_s: tuple[float, float] = (0.0, 0.03)
     """Action latency, per world, resampled at each reset [s]; applied per physics substep."""
     map_latency_s: tuple[float, float] = (0.06, 0.12)

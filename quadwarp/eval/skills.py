@@ -17,7 +17,8 @@ Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes
 ``mean_reach_m`` says how far the trials got: the furthest base x minus the obstacle's near side, averaged
 (negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress, and ``by_factor``
 splits the success rate at the median of each domain-randomization draw (``factor_split``): whether the failures
-are the low-friction or the high-latency trials, or spread over all.
+are the low-friction or the high-latency trials, or spread over all; ``at_failure`` is the failed trials' median
+state at their last step (``trial_state``: base x from the near side, height, pitch, front foot, top foot).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import torch
 from ..terrain.generators import PIT_DEPTH_M
 from ..terrain.scene import Boxes, HeightField, ObstacleType, Scene
 from .host import host_info, host_text
+from .trial_state import STATE_NAMES, failure_summary, failure_table, trial_state
 
 SKILLS: tuple[str, ...] = ("crawl", "climb", "leap", "leap-stop", "climb-back")
 """Skill scenarios, in report order."""
@@ -192,6 +194,8 @@ class ScriptedCommands:
         self.max_x = torch.full((n,), -math.inf, **f32)
         """Furthest base x of each world while live [m] (how far a failed trial got)."""
         self.time_s = torch.full((n,), float("nan"), **f32)
+        self.end_state = torch.full((n, len(STATE_NAMES)), float("nan"), **f32)
+        """Each world's ``trial_state`` at the step its trial ended (nan: not ended, or no state given)."""
         self.step = 0
 
     @property
@@ -210,11 +214,11 @@ class ScriptedCommands:
 
     def update(self, pos: torch.Tensor, terminated: torch.Tensor, truncated: torch.Tensor,
                causes: Callable[[list[int]], list[str]] | None = None,
-               diverged: torch.Tensor | None = None) -> None:
+               diverged: torch.Tensor | None = None, state: torch.Tensor | None = None) -> None:
         """Advance one policy step with the new base positions (N, 3) and the env's done flags (N,). ``causes``
         (the env's ``termination_causes``) names why a failing world terminated: "terminated (thigh contact)".
         ``diverged`` (N,) (the env's): worlds whose physics ran away this step; they fail as "diverged", their
-        positions ignored."""
+        positions ignored. ``state`` (N, 5): the worlds' ``trial_state`` this step, kept for those that end now."""
         self.step += 1
         live = ~self.done
         x, y = pos[:, 0], pos[:, 1]
@@ -240,6 +244,8 @@ class ScriptedCommands:
                               else "left_lane" if bool(bad_lane[i]) else "did_not_walk_back" if bool(back_short[i])
                               else "truncated" if bool(truncated[i]) else "timeout")
         ok &= ~fail
+        if state is not None:
+            self.end_state = torch.where((ok | fail | timeout)[:, None], state, self.end_state)
         self.time_s = torch.where(ok, torch.full_like(self.time_s, self.step * self.dt), self.time_s)
         self.success |= ok
         self.failed |= fail | timeout
@@ -260,10 +266,12 @@ def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None,
                 overrides: list[str] | None = None, always_terminating: tuple[str, ...] = ALWAYS_TERMINATING):
     """The evaluation's config from a policy's training config: episodes longer than any trial (the script ends
     them), the seed, domain randomization on or off, ``overrides``, and the ``always_terminating`` contacts added to
-    the training config's terminating ones (``eval rows`` passes none: it asks what the training sees)."""
+    the training config's terminating ones (``eval rows`` passes none: it asks what the training sees). Friction is
+    drawn uniformly (Table I) whatever the training drew (``friction_log_uniform``)."""
     from ..learn.train import resolve
 
     cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}",
+                             "env.domain_rand.friction_log_uniform=false",
                              "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
                   num_envs=num_envs, device=device)
     term = cfg.env.terminations
@@ -320,7 +328,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             td = policy.actor(td)
             out = env.step(td)["next"]
             script.update(env.base_pos_w, out["terminated"].reshape(-1), out["truncated"].reshape(-1),
-                          env.termination_causes, env.diverged)
+                          env.termination_causes, env.diverged,
+                          trial_state(env.base_pos_w, env.base_height, env.projected_gravity, env.feet_pos_w))
             if recorder is not None:
                 recorder.step(out["reward"], out["terminated"].reshape(-1), out["truncated"].reshape(-1))
             if bool(script.done.all()):
@@ -330,6 +339,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     success = script.success.cpu().numpy()
     t_succ = script.time_s.cpu().numpy()
     max_x = script.max_x.cpu().numpy()
+    end_state = script.end_state.cpu().numpy()
     for k, lane in enumerate(lanes):
         w = world_lane == k
         reasons: dict[str, int] = {}
@@ -342,6 +352,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "mean_time_s": round(float(ts.mean()), 3) if len(ts) else None,
                                  "mean_reach_m": round(float(np.mean(max_x[w] - lane.near_x)), 3),
                                  "failures": reasons,
+                                 "at_failure": failure_summary(end_state[w & ~success], lane.near_x),
                                  "by_factor": {k: factor_split(success[w], v[w]) for k, v in factors.items()}})
     return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
@@ -404,8 +415,8 @@ def factor_table(entry: dict[str, Any]) -> list[str]:
 
 
 def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
-    """Write skills.json, skills.md (a table per skill, then its split by randomized factor: ``factor_table``) and
-    skills.png (success vs parameter) into ``out``."""
+    """Write skills.json, skills.md (a table per skill, then its split by randomized factor: ``factor_table``, and
+    the failed trials' end state: ``failure_table``) and skills.png (success vs parameter) into ``out``."""
     paths = start_report(result, out, "skills")
     lines = ["# Skill evaluation", "", f"checkpoint `{result['checkpoint']}`, {result['trials']} trials per "
              f"parameter, seed {result['seed']}, {result['speed_mps']} m/s, time limit {result['time_limit_s']} s, "
@@ -425,6 +436,7 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
                          f"{'-' if reach is None else f'{reach:+.2f}'} | {fails} |")
         lines.append("")
         lines += factor_table(entry)
+        lines += failure_table(entry)
     paths["md"].write_text("\n".join(lines))
 
     import matplotlib
