@@ -158,6 +158,8 @@ def test_log_uniform_draws_put_more_worlds_at_low_friction():
     np.testing.assert_allclose((x < 0.6).mean(), math.log(0.6 / 0.25) / math.log(7.0), atol=0.015)
     with pytest.raises(ValueError, match="0 < low"):
         log_uniform(4, (0.0, 1.0), g)
+    with pytest.raises(ValueError, match=r"^env\.domain_rand\.friction: .*got \(1\.0, 0\.5\)"):
+        log_uniform(4, (1.0, 0.5), g, "env.domain_rand.friction")  # the error names the config key
 
 
 def test_walk_yaml_is_the_defaults_and_overrides_apply():

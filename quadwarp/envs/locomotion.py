@@ -40,11 +40,12 @@ from .rewards import REWARDS
 SHAPE_GROUPS = {"trunk": ("base",), "hip": ("FL_hip", "FR_hip", "RL_hip", "RR_hip")}
 
 
-def log_uniform(n: int, rng: tuple[float, float], generator: torch.Generator) -> torch.Tensor:
-    """``n`` draws whose log is uniform in ``[log(low), log(high)]`` (on ``generator``'s device)."""
+def log_uniform(n: int, rng: tuple[float, float], generator: torch.Generator, name: str = "range") -> torch.Tensor:
+    """``n`` draws whose log is uniform in ``[log(low), log(high)]`` (on ``generator``'s device); ``name`` (the
+    config key) goes into the error on a range with ``low <= 0`` or ``low > high``."""
     lo, hi = float(rng[0]), float(rng[1])
     if not 0 < lo <= hi:
-        raise ValueError(f"a log-uniform draw needs 0 < low <= high, got {tuple(rng)}")
+        raise ValueError(f"{name}: a log-uniform draw needs 0 < low <= high, got {tuple(rng)}")
     u = torch.empty(n, device=generator.device).uniform_(math.log(lo), math.log(hi), generator=generator)
     return u.exp_()
 
@@ -212,12 +213,10 @@ class LocomotionEnv(EnvBase):
         self.added_base_mass_kg = z(n)
         self.foot_friction = torch.full((n,), float("nan"), **f32)
         """The feet's friction coefficient per world (nan: the model's, domain randomization off)."""
-        if dr.enabled and dr.friction_log_uniform and not 0 < dr.friction[0] <= dr.friction[1]:
-            raise ValueError(f"env.domain_rand.friction_log_uniform needs 0 < low <= high friction, got "
-                             f"{tuple(dr.friction)}")
         if dr.enabled:
             self.added_base_mass_kg.copy_(self._uniform(n, dr.added_base_mass_kg))
-            self.foot_friction.copy_(log_uniform(n, dr.friction, self.rng) if dr.friction_log_uniform
+            key = "env.domain_rand.friction (friction_log_uniform)"
+            self.foot_friction.copy_(log_uniform(n, dr.friction, self.rng, key) if dr.friction_log_uniform
                                      else self._uniform(n, dr.friction))
             sim.set_base_mass_offset(self.added_base_mass_kg)
             sim.set_friction(list(feet), self.foot_friction)

@@ -353,7 +353,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "mean_reach_m": round(float(np.mean(max_x[w] - lane.near_x)), 3),
                                  "failures": reasons,
                                  "at_failure": failure_summary(end_state[w & ~success], lane.near_x),
-                                 "by_factor": {k: factor_split(success[w], v[w]) for k, v in factors.items()}})
+                                 "by_factor": {f: factor_split(success[w], v[w]) for f, v in factors.items()}})
     return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
             "boxes_in_physics": _boxes_in_physics(env), "policy_steps": script.step,
