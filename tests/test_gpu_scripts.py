@@ -1,4 +1,5 @@
-"""experiments/gpu/bring_home.sh: a segment's tar lands in its run folder under .gpu/resume (run in a scratch dir)."""
+"""experiments/gpu: bring_home.sh puts a segment's tar into its run folder under .gpu/resume (run in a scratch dir);
+aot_cache.py compiles a loaded Warp module for sm_90 (PTX and CUBIN) on the CPU and packs it."""
 
 from __future__ import annotations
 
@@ -36,3 +37,32 @@ def test_bring_home_without_a_run_name_says_so(tmp_path):
     res = subprocess.run(["bash", str(SCRIPT), str(_tar(tmp_path, None))], cwd=tmp_path, capture_output=True,
                          text=True)
     assert res.returncode == 1 and "no RUN file" in res.stderr and not (tmp_path / ".gpu").exists()
+
+
+def test_aot_cache_compiles_a_loaded_module_for_sm90_and_packs_it(tmp_path):
+    import importlib.util
+
+    import numpy as np
+    import warp as wp
+
+    spec = importlib.util.spec_from_file_location("aot_cache", SCRIPT.parent / "aot_cache.py")
+    aot = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(aot)
+
+    @wp.kernel
+    def _triple(a: wp.array(dtype=wp.float32)):
+        a[wp.tid()] = a[wp.tid()] * 3.0
+
+    a = wp.array(np.ones(4, np.float32), device="cpu")
+    wp.launch(_triple, dim=4, inputs=[a], device="cpu")
+    module = _triple.module
+    assert module in aot.loaded_modules()
+    out = tmp_path / "mod"
+    summary = aot.compile_modules([module], 90, module_dir=str(out))
+    assert summary["modules"] == 1 and summary["failed"] == []
+    ident = module.get_module_identifier()
+    assert (out / f"{ident}.sm90.ptx").stat().st_size > 0 and (out / f"{ident}.sm90.cubin").stat().st_size > 0
+    tar = tmp_path / "cache.tar.xz"
+    aot.pack(out, tar)
+    listing = subprocess.run(["tar", "-tJf", str(tar)], capture_output=True, text=True, check=True).stdout
+    assert f"./{ident}.sm90.cubin" in listing.split() and not tar.with_name(tar.name + ".tmp").exists()
