@@ -65,4 +65,4 @@ def test_aot_cache_compiles_a_loaded_module_for_sm90_and_packs_it(tmp_path):
     tar = tmp_path / "cache.tar.xz"
     aot.pack(out, tar)
     listing = subprocess.run(["tar", "-tJf", str(tar)], capture_output=True, text=True, check=True).stdout
-    assert f"./{ident}.sm90.cubin" in listing.split() and not tar.with_name(tar.name + ".tmp").exists()
+    assert f"./{ident}.sm90.cubin" in listing.split() and not list(tmp_path.glob("*.tmp"))  # no temp file left

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -67,19 +66,14 @@ def compile_modules(modules: list, arch: int, module_dir: str | None = None) -> 
 
 def pack(cache_root: Path, out: Path) -> None:
     """The whole cache (Warp's version folders) as an xz tar, written atomically."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    try:
-        with open(tmp, "wb") as f:
-            tar = subprocess.Popen(["tar", "-C", str(cache_root), "-cf", "-", "."], stdout=subprocess.PIPE)
-            subprocess.run(["xz", "-3", "-T2"], stdin=tar.stdout, stdout=f, check=True)
-            tar.stdout.close()
-            if tar.wait():
-                raise SystemExit(f"aot_cache: tar of {cache_root} failed")
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    os.replace(tmp, out)
+    from quadwarp.fileio import atomic_write
+
+    with atomic_write(out) as f:
+        tar = subprocess.Popen(["tar", "-C", str(cache_root), "-cf", "-", "."], stdout=subprocess.PIPE)
+        subprocess.run(["xz", "-3", "-T2"], stdin=tar.stdout, stdout=f, check=True)
+        tar.stdout.close()
+        if tar.wait():
+            raise SystemExit(f"aot_cache: tar of {cache_root} failed")
 
 
 def main(argv: list[str] | None = None) -> int:
