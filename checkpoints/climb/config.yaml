@@ -103,6 +103,7 @@ env:
     friction:
     - 0.25
     - 1.75
+    friction_log_uniform: false
     motor_latency_s:
     - 0.0
     - 0.03

@@ -103,6 +103,7 @@ env:
     friction:
     - 0.25
     - 1.75
+    friction_log_uniform: true
     motor_latency_s:
     - 0.0
     - 0.03
@@ -122,6 +123,9 @@ env:
     contact_threshold_n: 1.0
     max_gravity_z: -0.5
     min_base_height_m: 0.12
+    low_base_footprint_m:
+    - 0.2
+    - 0.1
     min_base_z_m: 0.0
     terrain_margin_m: 0.5
     diverged_speed: 50.0
