@@ -34,7 +34,9 @@ env:
     min_lin_vel: 0.2
 
   rewards:                   # weights per second (multiplied by the 0.02 s policy step); weight 0 = off
-    track_lin_vel_xy: {weight: 1.0, params: {sigma: 0.25}}
+    track_lin_vel_xy: {weight: 1.0, params: {sigma: 0.5}}   # 0.25 to the kept iteration 3931, which at 0.20 m
+                             # passes 98/100 at 0.6 m/s but 91-92/100 at 0.9 m/s (the misses: motor latencies over
+                             # 15 ms), so slowing down under a low slab should cost less (2026-12-22c; untried)
     track_ang_vel_z: {weight: 0.5, params: {sigma: 0.25}}
     lin_vel_z: {weight: -1.0}
     ang_vel_xy: {weight: -0.05}
