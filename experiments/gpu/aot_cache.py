@@ -5,9 +5,10 @@
 One training iteration of each skill on the CPU (4 envs, from its kept policy) loads every Warp module that the
 training uses; each loaded module is then compiled ahead of time (`wp.compile_aot_module`) for sm_ARCH, as PTX and
 as CUBIN (which one the GPU machine loads depends on its driver), into Warp's kernel cache, and the cache is packed
-as the tar that `stage.sh` restores. Warp names a cached module by a hash of its code and options, not of the
-device, so the GPU run finds them; kernels launched there with a block size of their own (mujoco_warp's tile
-kernels: the CPU runs them with one thread a block) compile there as before. Measured 2026-12-22: 63 modules, 464 s
+as the tar that `stage.sh` restores. Warp names a cached module by a hash of its code and its options for the
+target (the CPU's, with one thread a block, hash differently: its own cache folders stay beside these), not of the
+card, so the GPU run finds them; kernels launched there with a block size of their own (mujoco_warp's tile
+kernels) compile there as before. Measured 2026-12-22: 63 modules, 464 s
 on this machine's 2 cores (NVRTC), 9.4 MB packed; on an NVIDIA H100 80GB HBM3 a climb run then loaded 52 of its 64
 modules from this cache and compiled 12 (27 s), and its first iteration came 44 s after the start
 (`experiments/results/aot_cache_2026-12-22b/`).
