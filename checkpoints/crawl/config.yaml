@@ -40,7 +40,7 @@ env:
     track_lin_vel_xy:
       weight: 1.0
       params:
-        sigma: 0.25
+        sigma: 0.5
     track_ang_vel_z:
       weight: 0.5
       params:
@@ -103,6 +103,7 @@ env:
     friction:
     - 0.25
     - 1.75
+    friction_log_uniform: false
     motor_latency_s:
     - 0.0
     - 0.03
