@@ -220,6 +220,8 @@ def test_eval_config_always_terminates_on_the_trunk():
     # eval rows asks what the training sees: no contact added
     assert S.eval_config(CONFIGS / "climb.yaml", None, "cpu", 0, False, ["env.terminations.contact_groups=[]"],
                          always_terminating=()).env.terminations.contact_groups == ()
+    # the --contacts-allowed diagnosis: no contact ends a trial, not even the trunk's or the config's own
+    assert S.eval_config(CONFIGS / "crawl.yaml", 3, "cpu", 0, contacts_fail=False).env.terminations.contact_groups == ()
 
 
 def test_resolve_checkpoint_finds_the_config_of_a_run_or_a_kept_folder(tmp_path):
@@ -245,6 +247,8 @@ def test_eval_cli_parses():
     args = build_parser().parse_args(["eval", "skills", "runs/x", "--skill", "leap-stop", "--trials", "3"])
     assert (args.command, args.eval_command, args.path, args.skill, args.trials) == ("eval", "skills", "runs/x",
                                                                                      "leap-stop", 3)
+    assert not args.contacts_allowed
+    assert build_parser().parse_args(["eval", "skills", "runs/x", "--contacts-allowed"]).contacts_allowed
     with pytest.raises(SystemExit):
         build_parser().parse_args(["eval", "skills", "runs/x", "--skill", "swim"])
 
@@ -298,6 +302,9 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert "State of the failed trials" in (out / "skills.md").read_text()
     assert {p.name for p in out.iterdir()} == {"skills.json", "skills.md", "skills.png"}
     assert "| 0.45 |" in (out / "skills.md").read_text()
+    assert result["contacts_fail"] and "Diagnosis" not in (out / "skills.md").read_text()
+    S.write_report({**result, "contacts_fail": False}, tmp_path / "diag")  # --contacts-allowed says so
+    assert "Diagnosis, not the protocol (`--contacts-allowed`)" in (tmp_path / "diag" / "skills.md").read_text()
     assert result["host"]["packages"]["warp-lang"] == wp.config.version and result["host"]["card"] is None
     assert f"warp-lang {wp.config.version}" in (out / "skills.md").read_text()
     assert (out / "skills.png").read_bytes()[:4] == b"\x89PNG"

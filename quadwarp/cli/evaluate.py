@@ -39,6 +39,9 @@ def register(sub) -> None:
                    help="seconds to cross (leap-stop +1 s, climb-back +3 s) (default: 10)")
     s.add_argument("--seed", type=int, default=0, help="seed of the scene noise, spawns and randomization")
     s.add_argument("--no-domain-rand", action="store_true", help="nominal robot (Table I randomization off)")
+    s.add_argument("--contacts-allowed", action="store_true",
+                   help="diagnosis, not the protocol: no contact ends a trial (falls, tilts and the time limit "
+                        "still do), to tell a miss of the trunk's clearance from a miss of the skill")
     s.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda:0 if present, else cpu)")
     s.add_argument("--out", default=None, metavar="DIR",
                    help="report folder (default: <run>/eval_skills, or next to the checkpoint)")
@@ -79,7 +82,8 @@ def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     ckpt, _ = resolve_checkpoint(args.path)
     params = {s: list(args.params) for s in skills} if args.params else None
     result = evaluate_skills(ckpt, skills, args.trials, args.device, args.seed, args.speed, args.time_limit,
-                             params, not args.no_domain_rand, args.overrides, args.record)
+                             params, not args.no_domain_rand, args.overrides, args.record,
+                             contacts_fail=not args.contacts_allowed)
     result["report"] = {k: str(v) for k, v in write_report(result, _report_dir(args, ckpt, "eval_skills")).items()}
     print(json.dumps(result))
     return 0

@@ -263,11 +263,13 @@ def resolve_checkpoint(path: str | Path) -> tuple[Path, Path | None]:
 
 
 def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None, seed: int, domain_rand: bool = True,
-                overrides: list[str] | None = None, always_terminating: tuple[str, ...] = ALWAYS_TERMINATING):
+                overrides: list[str] | None = None, always_terminating: tuple[str, ...] = ALWAYS_TERMINATING,
+                contacts_fail: bool = True):
     """The evaluation's config from a policy's training config: episodes longer than any trial (the script ends
     them), the seed, domain randomization on or off, ``overrides``, and the ``always_terminating`` contacts added to
     the training config's terminating ones (``eval rows`` passes none: it asks what the training sees). Friction is
-    drawn uniformly (Table I) whatever the training drew (``friction_log_uniform``)."""
+    drawn uniformly (Table I) whatever the training drew (``friction_log_uniform``). ``contacts_fail=False`` (a
+    diagnosis, not the protocol) lets no contact end a trial: is a miss the trunk's clearance or the skill itself?"""
     from ..learn.train import resolve
 
     cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}",
@@ -275,8 +277,8 @@ def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None,
                              "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
                   num_envs=num_envs, device=device)
     term = cfg.env.terminations
-    term.contact_groups = tuple(term.contact_groups) + tuple(g for g in always_terminating
-                                                             if g not in term.contact_groups)
+    term.contact_groups = () if not contacts_fail else tuple(term.contact_groups) + tuple(
+        g for g in always_terminating if g not in term.contact_groups)
     return cfg
 
 
@@ -284,9 +286,11 @@ def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None,
 def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10, device: str | None = None,
                     seed: int = 0, speed: float = 0.9, time_limit_s: float = 10.0,
                     params: dict[str, list[float]] | None = None, domain_rand: bool = True,
-                    overrides: list[str] | None = None, record: str | Path | None = None) -> dict[str, Any]:
+                    overrides: list[str] | None = None, record: str | Path | None = None,
+                    contacts_fail: bool = True) -> dict[str, Any]:
     """Run ``trials`` worlds per (skill, parameter) at once in one env; returns the results as JSON-ready dict.
-    ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it.
+    ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it; ``contacts_fail=False`` is
+    :func:`eval_config`'s diagnosis (no contact ends a trial).
 
     The env is the run's (its config.yaml, else the defaults) on the :func:`skill_scene` of the selected lanes, with
     fixed spawns ``SPAWN_GAP_M`` before each obstacle (seeded y jitter +-0.1 m, yaw +-0.05 rad), commands set from
@@ -304,7 +308,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     lanes = scene_lanes(scene)
     world_lane = np.repeat(np.arange(len(lanes)), trials)
     n = len(world_lane)
-    cfg = eval_config(cfg_path, n, device, seed, domain_rand, overrides)
+    cfg = eval_config(cfg_path, n, device, seed, domain_rand, overrides, contacts_fail=contacts_fail)
     rng = np.random.default_rng(seed + 1)
     spawn = np.stack([np.full(n, OBSTACLE_X_M - SPAWN_GAP_M), np.array([lanes[i].y for i in world_lane])
                       + rng.uniform(-0.1, 0.1, n), rng.uniform(-0.05, 0.05, n)], 1)
@@ -356,6 +360,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "by_factor": {f: factor_split(success[w], v[w]) for f, v in factors.items()}})
     return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
+            "contacts_fail": bool(contacts_fail),
             "boxes_in_physics": _boxes_in_physics(env), "policy_steps": script.step,
             "build_s": round(t_build, 2), "rollout_s": round(time.perf_counter() - t0 - t_build, 2),
             "host": host_info(str(env.device)), "skills": results,
@@ -422,6 +427,9 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
              f"parameter, seed {result['seed']}, {result['speed_mps']} m/s, time limit {result['time_limit_s']} s, "
              f"domain randomization {'on' if result['domain_rand'] else 'off'}, device {result['device']}", "",
              host_text(result.get("host")), ""]
+    if not result.get("contacts_fail", True):
+        lines += ["Diagnosis, not the protocol (`--contacts-allowed`): no contact ends a trial; falls, tilts, leaving "
+                  "the lane and the time limit still do.", ""]
     if not result.get("boxes_in_physics", False) and "crawl" in result["skills"]:
         lines += ["Note: the simulator does not collide with boxes, so the crawl slab is seen in the map only.", ""]
     for skill, entry in result["skills"].items():
