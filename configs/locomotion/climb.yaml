@@ -36,9 +36,9 @@ env:
 
   rewards:                   # weights per second (multiplied by the 0.02 s policy step); weight 0 = off
     track_lin_vel_xy: {weight: 1.0, params: {sigma: 0.5}}   # 0.25 to the kept iteration 4392 (88/100 at 0.35 m,
-                             # 0/100 from 0.40 m; 641 more iterations fell to 69/100 at 0.35 m, 2026-12-22d): a
-                             # pull-up at a face is slow, and slowing costs less now (crawl's same change: 92 ->
-                             # 95/100 at its mark, 2026-12-22d); untried
+                             # 1/100 at 0.40 m; 641 more iterations fell to 69/100 at 0.35 m, 2026-12-22d): a
+                             # pull-up at a face is slow, and slowing costs less now (crawl's first run with the
+                             # same change went 92 -> 95/100 at its mark, 2026-12-22d); untried for climb
     track_ang_vel_z: {weight: 0.5, params: {sigma: 0.25}}
     lin_vel_z: {weight: -0.5}       # climbing moves the base up
     ang_vel_xy: {weight: -0.05}
