@@ -238,6 +238,19 @@ def test_boxes_climb_height_grows():
     assert tops[0] < tops[1] < tops[2] and tops[2] > 0.42
 
 
+@pytest.mark.parametrize("kind", ("enclosure", "boxes_climb"))
+def test_top_max_raises_the_climbing_tops(kind):
+    def top(s: Scene) -> float:
+        return float(max(s.heightfield.heights.max(), s.boxes.aabb()[1][:, 2].max() if len(s.boxes) else 0.0))
+
+    assert top(scene(kind, 1.0)) <= 0.5 + 1e-4
+    high = top(scene(kind, 1.0, top_max_m=0.6))
+    assert 0.5 < high <= 0.6 + 1e-4
+    assert top(scene(kind, 0.0, top_max_m=0.6)) == pytest.approx(top(scene(kind, 0.0)), abs=1e-6)  # 0.1 m at d = 0
+    with pytest.raises(ValueError, match="top_max_m"):
+        generate(kind, 0.5, 3, top_max_m=0.05)
+
+
 @pytest.mark.parametrize("d", DIFFICULTIES)
 def test_boxes_crawl_clearance(d):
     s = scene("boxes_crawl", d)
@@ -452,6 +465,19 @@ def test_curriculum_layout_and_tile_index():
     assert tile_index(s, -0.5, 3.0) == (-1, -1) and tile_index(s, 19.5, 19.5) == (-1, -1)
     with pytest.raises(ValueError, match="navigation|kinds"):
         curriculum_layout(["navigation"], 2)
+
+
+def test_curriculum_tile_params_reach_their_kind_and_bad_ones_are_named():
+    kw = dict(rows=2, tile_size_m=5.0, seed=1)
+    base = curriculum_layout(["gap", "boxes_climb"], **kw)
+    high = curriculum_layout(["gap", "boxes_climb"], tile_params={"boxes_climb": {"top_max_m": 0.7}}, **kw)
+    assert np.array_equal(high.heightfield.heights, base.heightfield.heights)  # the gap column is unchanged
+    assert high.boxes.aabb()[1][:, 2].max() > base.boxes.aabb()[1][:, 2].max() + 0.1
+    assert high.meta["tiles"]["tile_meta"][3]["block_height_m"] == pytest.approx(0.7)
+    with pytest.raises(ValueError, match="'flat'.*curriculum kinds"):
+        curriculum_layout(["gap"], 2, tile_params={"flat": {}})
+    with pytest.raises(ValueError, match="tile_params.gap.*'top_max_m'"):
+        curriculum_layout(["gap"], 2, tile_params={"gap": {"top_max_m": 0.6}})
 
 
 def test_curriculum_difficulty_increases_along_rows():

@@ -79,7 +79,12 @@ env:
     terrain_margin_m: 0.5
 
   terrain:
-    kinds: [enclosure, boxes_climb]  # rows: wall / box tops up to 0.5 m (last row)
+    kinds: [enclosure, boxes_climb]
+    tile_params:             # wall / box tops 0.6-1 times 0.1 + 0.5 * difficulty (last row 0.36-0.6 m; default 0.5 m
+                             # before 2026-12-22e, where only rows 8-9 had 0.45 m tops: 376 of 4096 worlds trained there
+                             # and the kept policy climbed 0/100 at 0.45 m)
+      enclosure: {top_max_m: 0.6}
+      boxes_climb: {top_max_m: 0.6}
     rows: 10
     cols_per_kind: 10
     tile_size_m: 8.0

@@ -162,6 +162,9 @@ class TerrainConfig:
     """Flat border around the grid [m]."""
     seed: int = 0
     """Terrain generator seed."""
+    tile_params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Generator keywords per kind, as ``{boxes_climb: {top_max_m: 0.6}}`` (the defaults of
+    ``quadwarp.terrain.generators`` for the others)."""
 
 
 @dataclass

@@ -90,7 +90,7 @@ class LocomotionEnv(EnvBase):
 
             t = cfg.terrain
             scene = curriculum_layout(list(t.kinds), t.rows, t.cols_per_kind, t.tile_size_m, t.resolution, t.seed,
-                                      border_m=t.border_m)
+                                      border_m=t.border_m, tile_params=t.tile_params)
         self.cfg, self.scene = cfg, scene
         n = cfg.num_envs
         self.sim = sim = LocomotionSim(scene, n, cfg.sim)

@@ -7,12 +7,13 @@ starts at (0, 0) and adds a flat border around the grid.
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import Any
 
 import numpy as np
 
-from .registry import TILE_KINDS, generate
+from .registry import GENERATORS, TILE_KINDS, generate
 from .scene import Boxes, HeightField, Scene
 
 
@@ -22,9 +23,12 @@ def tile_seed(seed: int, row: int, col: int) -> int:
 
 
 def curriculum_layout(kinds: list[str], rows: int, cols_per_kind: int = 1, tile_size_m: float = 8.0,
-                      resolution: float = 0.1, seed: int = 0, border_m: float = 2.0) -> Scene:
+                      resolution: float = 0.1, seed: int = 0, border_m: float = 2.0,
+                      tile_params: dict[str, dict[str, Any]] | None = None) -> Scene:
     """One scene of rows x (len(kinds) * cols_per_kind) tiles; row r has difficulty r / (rows - 1) (0 for one row)
-    and column c the kind ``kinds[c % len(kinds)]``.
+    and column c the kind ``kinds[c % len(kinds)]``, built with that kind's keywords in ``tile_params`` (as
+    ``{"boxes_climb": {"top_max_m": 0.6}}``; a ValueError names a kind not in ``kinds`` or a keyword its generator
+    does not take).
 
     All tiles are stitched into one height field (neighbours share their edge samples) and their boxes are moved
     into place. ``spawns`` holds each tile's centre start point in row-major order; ``meta["tiles"]`` records
@@ -36,6 +40,14 @@ def curriculum_layout(kinds: list[str], rows: int, cols_per_kind: int = 1, tile_
         raise ValueError(f"curriculum kinds must be a non-empty list of {', '.join(TILE_KINDS)}; got {kinds!r}")
     if rows < 1 or cols_per_kind < 1:
         raise ValueError(f"rows and cols_per_kind must be >= 1, got {rows} and {cols_per_kind}")
+    tile_params = dict(tile_params or {})
+    for kind, params in tile_params.items():
+        if kind not in kinds:
+            raise ValueError(f"tile_params names {kind!r}, which is not one of the curriculum kinds {list(kinds)}")
+        takes = inspect.signature(GENERATORS[kind]).parameters
+        bad = [k for k in params if k not in takes or k in ("difficulty", "seed", "size_m", "resolution")]
+        if bad:
+            raise ValueError(f"tile_params.{kind}: {GENERATORS[kind].__name__} takes no keyword {bad[0]!r}")
     cols = len(kinds) * cols_per_kind
     r = float(resolution)
     n = 2 * max(1, int(np.floor(tile_size_m / (2 * r) + 0.5)))  # cells a tile, even so the centre is a sample
@@ -48,7 +60,8 @@ def curriculum_layout(kinds: list[str], rows: int, cols_per_kind: int = 1, tile_
     for row in range(rows):
         for col in range(cols):
             s = tile_seed(seed, row, col)
-            tile = generate(col_kinds[col], difficulty[row], s, size_m=(size, size), resolution=r)
+            tile = generate(col_kinds[col], difficulty[row], s, size_m=(size, size), resolution=r,
+                            **tile_params.get(col_kinds[col], {}))
             i, j = b + row * n, b + col * n
             heights[i:i + n + 1, j:j + n + 1] = tile.heightfield.heights
             offset = np.array([border + (row + 0.5) * size, border + (col + 0.5) * size, 0.0], np.float32)

@@ -266,12 +266,19 @@ def _polyline_distance(pts: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.sqrt(np.min(np.sum((q[:, None] - near) ** 2, -1), 1))
 
 
+def top_height(difficulty: float, top_max_m: float) -> float:
+    """The highest top of a climbing tile [m]: 0.1 m at difficulty 0 rising linearly to ``top_max_m`` at 1."""
+    if not top_max_m > 0.1:
+        raise ValueError(f"top_max_m must be above 0.1 m (the top at difficulty 0), got {top_max_m!r}")
+    return 0.1 + (float(top_max_m) - 0.1) * check_difficulty(difficulty)
+
+
 def enclosure(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0),
-              resolution: float = 0.1) -> Scene:
+              resolution: float = 0.1, top_max_m: float = 0.5) -> Scene:
     """Nested closed curves (circles, ellipses, blobs, polygons) around the start, raised as walls in the height field.
 
-    Each wall has a random width 0.25-0.8 m and a height of 0.6-1 times 0.1 + 0.4 * difficulty [m]; the curves do
-    not touch, so every ray from the start crosses each wall once.
+    Each wall has a random width 0.25-0.8 m and a height of 0.6-1 times :func:`top_height` (0.1 + 0.4 * difficulty
+    [m] with the default ``top_max_m``); the curves do not touch, so every ray from the start crosses each wall once.
     """
     d, g = check_difficulty(difficulty), _grid(size_m, resolution)
     rng = np.random.default_rng(seed)
@@ -279,7 +286,7 @@ def enclosure(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 
     limit = min(g.half) * r - 0.3  # keep the tile border on the ground
     q = np.stack([g.di.ravel() * r, g.dj.ravel() * r], 1)
     heights = np.zeros(g.di.size)
-    h_max = 0.1 + 0.4 * d
+    h_max = top_height(d, top_max_m)
     inner, done, misses = rng.uniform(0.8, 1.3), [], 0
     while misses < 6:  # a few tries at a curve that fits outside the last one
         shape, unit = _closed_curve(rng)
@@ -374,16 +381,17 @@ def _ring(rng: np.random.Generator, make, inner_m: tuple[float, float], half_dep
 
 
 def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1,
-                max_tilt_rad: float = 0.08) -> Scene:
+                max_tilt_rad: float = 0.08, top_max_m: float = 0.5) -> Scene:
     """Boxes resting on flat ground around the start, to climb: a closed square ring of boxes (every way out of
-    the start crosses one) and a few more scattered outside it, tops 0.6-1 times 0.1 + 0.4 * difficulty [m] above
-    the ground (at least 0.1 m), random yaw (the ring's jittered) and a slight tilt, sunk so no gap is left under
-    them; boxes with both sides >= 1 m are STEP, the others BLOCK.
+    the start crosses one) and a few more scattered outside it, tops 0.6-1 times :func:`top_height` (0.1 + 0.4 *
+    difficulty [m] with the default ``top_max_m``) above the ground (at least 0.1 m), random yaw (the ring's
+    jittered) and a slight tilt, sunk so no gap is left under them; boxes with both sides >= 1 m are STEP, the
+    others BLOCK.
 
     (Scattered boxes alone left straight paths out between them: a climbing policy walked past them on every row,
     and the curriculum promoted it without a climb; ``quadwarp eval rows`` of climb run 20261213-072601.)"""
     d, g = check_difficulty(difficulty), _grid(size_m, resolution)
-    h_max = 0.1 + 0.4 * d
+    h_max = top_height(d, top_max_m)
 
     def propose(rng: np.random.Generator, xy: np.ndarray, k: int) -> Boxes:
         top = max(0.1, h_max * rng.uniform(0.6, 1.0))
