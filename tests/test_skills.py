@@ -195,7 +195,8 @@ def test_skill_yaml_loads_with_its_terrain(name, kinds):
     lo, hi = cfg.env.commands.lin_vel_x
     assert hi > -lo  # forward-biased
     # the curriculum rows make the skill harder: first row easy, last row the paper's Table III mark or beyond
-    t = curriculum_layout(list(kinds), 3, 1, tile_size_m=4.0, seed=0).meta["tiles"]["tile_meta"]
+    t = curriculum_layout(list(kinds), 3, 1, tile_size_m=4.0, seed=0,
+                          tile_params=cfg.env.terrain.tile_params).meta["tiles"]["tile_meta"]
     first, last = t[0], t[-len(kinds):]
     if name == "crawl":
         assert first["clearance_m"] == pytest.approx(0.40) and last[0]["clearance_m"] == pytest.approx(0.18)
@@ -300,6 +301,8 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert f["failed"] == 1 and -S.SPAWN_GAP_M - 0.1 < f["base_x_m"] < 0.0 and 0.15 < f["base_height_m"] < 0.45
     assert abs(f["pitch_deg"]) < 20.0 and f["front_foot_x_m"] > f["base_x_m"]
     assert "State of the failed trials" in (out / "skills.md").read_text()
+    effort = rows[1]["at_obstacle"]  # 0.3 s: never within NEAR_M of the gap
+    assert effort["steps_per_trial"] == 0.0 and set(effort["action_at_clip"].values()) == {0.0}
     assert {p.name for p in out.iterdir()} == {"skills.json", "skills.md", "skills.png"}
     assert "| 0.45 |" in (out / "skills.md").read_text()
     assert result["contacts_fail"] and "Diagnosis" not in (out / "skills.md").read_text()

@@ -1,5 +1,5 @@
 # Climb onto and across high blocks (paper III-C climbing specialist): enclosure and boxes_climb tiles whose
-# curriculum rows raise the upper surface, top height 0.1 + 0.4 * difficulty (0.6-1 times that; last row 0.5 m;
+# curriculum rows raise the upper surface, top height 0.1 + 0.5 * difficulty (0.6-1 times that; last row 0.6 m;
 # Table III 0.45 m); both tiles close the start in (a wall, a ring of boxes). No base-height target and softer
 # vertical-velocity / tilt penalties (climbing needs both); forward-biased commands with some backward ones
 # (Climb-Back).
@@ -7,7 +7,10 @@
 env:
   num_envs: 4096
   seed: 0
-  clip_actions: 5.0
+  clip_actions: 10.0         # 5.0 (1.25 rad from the default pose) to 2026-12-22e: at a 0.45 m block, front feet on
+                             # the top, the kept policy's front thighs sat at +5.0 in 76-79 % of the steps near the
+                             # face, torques far from their limits (eval skills --contacts-allowed, at_obstacle);
+                             # 10.0 (2.5 rad) reaches past the thighs' soft joint limits
   action_scale: 0.25
 
   sim:
@@ -80,9 +83,9 @@ env:
 
   terrain:
     kinds: [enclosure, boxes_climb]
-    tile_params:             # wall / box tops 0.6-1 times 0.1 + 0.5 * difficulty (last row 0.36-0.6 m; default 0.5 m
-                             # before 2026-12-22e, where only rows 8-9 had 0.45 m tops: 376 of 4096 worlds trained there
-                             # and the kept policy climbed 0/100 at 0.45 m)
+    tile_params:             # wall / box tops 0.6-1 times 0.1 + 0.5 * difficulty (last row 0.36-0.6 m); the default
+                             # 0.5 m to 2026-12-22e, when only rows 8-9 had 0.45 m tops (376 of 4096 worlds trained
+                             # there) and the kept policy climbed 0/100 at 0.45 m
       enclosure: {top_max_m: 0.6}
       boxes_climb: {top_max_m: 0.6}
     rows: 10

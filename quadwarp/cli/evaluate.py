@@ -26,7 +26,8 @@ def register(sub) -> None:
                     "skills.md also splits each parameter's success rate by the trials' domain-randomization draws "
                     "(friction, base mass, motor strength, latencies, offsets: which draws the failures share) "
                     "and gives the failed trials' median state at their last step (base x from the obstacle, "
-                    "height, pitch, front-most and highest foot).")
+                    "height, pitch, front-most and highest foot) and, at the obstacle, the joints whose action sat at "
+                    "the clip or whose torque sat at the limit.")
     s.add_argument("path", metavar="RUN_OR_CHECKPOINT", help="a run folder of quadwarp train (its latest.pt) or a .pt")
     s.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted path (env.*, ppo.*)")
     s.add_argument("--skill", default="all", choices=["crawl", "climb", "leap", "leap-stop", "climb-back", "all"],

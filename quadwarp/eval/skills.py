@@ -18,7 +18,8 @@ Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes
 (negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress, and ``by_factor``
 splits the success rate at the median of each domain-randomization draw (``factor_split``): whether the failures
 are the low-friction or the high-latency trials, or spread over all; ``at_failure`` is the failed trials' median
-state at their last step (``trial_state``: base x from the near side, height, pitch, front foot, top foot).
+state at their last step (``trial_state``: base x from the near side, height, pitch, front foot, top foot), and
+``at_obstacle`` which joints sat at the action clip or the torque limit there (``effort``).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import torch
 
 from ..terrain.generators import PIT_DEPTH_M
 from ..terrain.scene import Boxes, HeightField, ObstacleType, Scene
+from .effort import ObstacleEffort, effort_table
 from .host import host_info, host_text
 from .trial_state import STATE_NAMES, failure_summary, failure_table, trial_state
 
@@ -324,6 +326,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     recorder = EpisodeRecorder(env) if record is not None else None
     td = env.reset()
     factors = {k: v.cpu().numpy().copy() for k, v in env.randomization().items()}  # the trials' draws
+    effort = ObstacleEffort(torch.as_tensor([lanes[i].near_x for i in world_lane], dtype=torch.float32,
+                                            device=env.device), cfg.env.clip_actions, env.torque_limit)
     steps = int(script.limit_steps.max())
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(steps):
@@ -331,6 +335,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             env.set_commands(torch.stack([v, torch.zeros_like(v)], 1), heading)
             td = policy.actor(td)
             out = env.step(td)["next"]
+            effort.update(env.base_pos_w[:, 0], ~script.done, td["action"], env.torques)
             script.update(env.base_pos_w, out["terminated"].reshape(-1), out["truncated"].reshape(-1),
                           env.termination_causes, env.diverged,
                           trial_state(env.base_pos_w, env.base_height, env.projected_gravity, env.feet_pos_w))
@@ -357,6 +362,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "mean_reach_m": round(float(np.mean(max_x[w] - lane.near_x)), 3),
                                  "failures": reasons,
                                  "at_failure": failure_summary(end_state[w & ~success], lane.near_x),
+                                 "at_obstacle": effort.summary(w),
                                  "by_factor": {f: factor_split(success[w], v[w]) for f, v in factors.items()}})
     return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
@@ -445,6 +451,7 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
         lines.append("")
         lines += factor_table(entry)
         lines += failure_table(entry)
+        lines += effort_table(entry)
     paths["md"].write_text("\n".join(lines))
 
     import matplotlib
