@@ -301,6 +301,7 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert f["failed"] == 1 and -S.SPAWN_GAP_M - 0.1 < f["base_x_m"] < 0.0 and 0.15 < f["base_height_m"] < 0.45
     assert abs(f["pitch_deg"]) < 20.0 and f["front_foot_x_m"] > f["base_x_m"]
     assert "State of the failed trials" in (out / "skills.md").read_text()
+    assert "compare evaluations made with the same --skill and --params only" in (out / "skills.md").read_text()
     effort = rows[1]["at_obstacle"]  # 0.3 s: never within NEAR_M of the gap
     assert effort["steps_per_trial"] == 0.0 and set(effort["action_at_clip"].values()) == {0.0}
     assert {p.name for p in out.iterdir()} == {"skills.json", "skills.md", "skills.png"}

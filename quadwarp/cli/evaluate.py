@@ -34,7 +34,8 @@ def register(sub) -> None:
                    help="scenario (default: all)")
     s.add_argument("--trials", type=positive_int, default=10, help="worlds per skill and parameter (default: 10)")
     s.add_argument("--params", type=positive_float, nargs="+", default=None, metavar="M",
-                   help="parameter values [m] instead of each skill's default sweep (height, width or clearance)")
+                   help="parameter values [m] instead of each skill's default sweep (height, width or clearance); "
+                        "the trials' draws follow the lane list, so compare runs with the same --params")
     s.add_argument("--speed", type=positive_float, default=0.9, help="forward command [m/s] (default: 0.9)")
     s.add_argument("--time-limit", type=positive_float, default=10.0, metavar="S",
                    help="seconds to cross (leap-stop +1 s, climb-back +3 s) (default: 10)")

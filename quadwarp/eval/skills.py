@@ -432,7 +432,9 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     lines = ["# Skill evaluation", "", f"checkpoint `{result['checkpoint']}`, {result['trials']} trials per "
              f"parameter, seed {result['seed']}, {result['speed_mps']} m/s, time limit {result['time_limit_s']} s, "
              f"domain randomization {'on' if result['domain_rand'] else 'off'}, device {result['device']}", "",
-             host_text(result.get("host")), ""]
+             host_text(result.get("host")), "",
+             "Each trial's spawn and randomization draws follow its world index (skill and parameter order): compare "
+             "evaluations made with the same --skill and --params only.", ""]
     if not result.get("contacts_fail", True):
         lines += ["Diagnosis, not the protocol (`--contacts-allowed`): no contact ends a trial; falls, tilts, leaving "
                   "the lane and the time limit still do.", ""]
