@@ -126,6 +126,15 @@ def test_scripted_commands_and_success_rules():
     assert s.failed.item() and s.reason[0] == "left_lane"
 
 
+def test_wilson_interval_brackets_the_rate():
+    lo, hi = S.wilson_interval(87, 100)
+    assert lo == pytest.approx(0.790, abs=2e-3) and hi == pytest.approx(0.922, abs=2e-3)
+    assert S.wilson_interval(0, 100)[0] == 0.0 and 0.03 < S.wilson_interval(0, 100)[1] < 0.04
+    assert S.wilson_interval(100, 100)[1] == pytest.approx(1.0) and S.wilson_interval(100, 100)[0] > 0.96
+    assert S.wilson_interval(0, 0) == (0.0, 1.0)
+    assert S.wilson_interval(5, 10)[1] - S.wilson_interval(5, 10)[0] > S.wilson_interval(50, 100)[1] - 0.5 > 0
+
+
 def test_factor_split_names_the_half_the_failures_share():
     success = np.array([False, False, True, True, True, True])
     friction = np.array([0.3, 0.4, 0.5, 1.2, 1.5, 1.7])  # the two failures drew the lowest friction
@@ -295,6 +304,7 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     rows = result["skills"]["leap"]["results"]
     assert [r["param"] for r in rows] == [0.2, 0.45] and all(r["trials"] == 1 for r in rows)
     assert all(0.0 <= r["success_rate"] <= 1.0 for r in rows)
+    assert all(r["ci95"][0] <= r["success_rate"] <= r["ci95"][1] for r in rows)
     # 0.3 s from SPAWN_GAP_M before the gap: no trial reaches it, and the reach says so
     assert all(-S.SPAWN_GAP_M - 0.1 < r["mean_reach_m"] < 0.0 for r in rows)
     f = rows[1]["at_failure"]  # the timed-out trial's last step: short of the gap, standing, level

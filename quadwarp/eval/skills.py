@@ -358,6 +358,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
         ts = t_succ[w & success]
         entry["results"].append({"param": lane.param, "success_rate": float(success[w].mean()),
                                  "successes": int(success[w].sum()), "trials": int(w.sum()),
+                                 "ci95": [round(v, 3) for v in wilson_interval(int(success[w].sum()), int(w.sum()))],
                                  "mean_time_s": round(float(ts.mean()), 3) if len(ts) else None,
                                  "mean_reach_m": round(float(np.mean(max_x[w] - lane.near_x)), 3),
                                  "failures": reasons,
@@ -372,6 +373,17 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             "host": host_info(str(env.device)), "skills": results,
             "recording": None if recorder is None else str(recorder.save(record, meta={"kind": "eval skills",
                                                                                     "lanes": lanes_spec}))}
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % for ``z`` = 1.96): how far apart two evaluations' rates may
+    lie by chance alone (87/100 gives 0.79-0.92). ``trials`` = 0 gives (0, 1)."""
+    if trials <= 0:
+        return 0.0, 1.0
+    p, n = successes / trials, float(trials)
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def factor_split(success: np.ndarray, values: np.ndarray) -> dict[str, Any]:
@@ -442,13 +454,15 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
         lines += ["Note: the simulator does not collide with boxes, so the crawl slab is seen in the map only.", ""]
     for skill, entry in result["skills"].items():
         lines += [f"## {skill}", "",
-                  f"| {entry['param_name']} | success | rate | mean time [s] | reach [m] | failures |",
-                  "| --- | --- | --- | --- | --- | --- |"]
+                  f"| {entry['param_name']} | success | rate | 95 % interval | mean time [s] | reach [m] | failures |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]
         for r in entry["results"]:
             fails = failures_text(r["failures"])
             t = "-" if r["mean_time_s"] is None else f"{r['mean_time_s']:.2f}"
             reach = r.get("mean_reach_m")
-            lines.append(f"| {r['param']:.2f} | {r['successes']}/{r['trials']} | {r['success_rate']:.2f} | {t} | "
+            lo, hi = r.get("ci95") or wilson_interval(r["successes"], r["trials"])
+            lines.append(f"| {r['param']:.2f} | {r['successes']}/{r['trials']} | {r['success_rate']:.2f} | "
+                         f"{lo:.2f}-{hi:.2f} | {t} | "
                          f"{'-' if reach is None else f'{reach:+.2f}'} | {fails} |")
         lines.append("")
         lines += factor_table(entry)
