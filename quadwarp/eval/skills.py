@@ -326,8 +326,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     recorder = EpisodeRecorder(env) if record is not None else None
     td = env.reset()
     factors = {k: v.cpu().numpy().copy() for k, v in env.randomization().items()}  # the trials' draws
-    effort = ObstacleEffort(torch.as_tensor([lanes[i].near_x for i in world_lane], dtype=torch.float32,
-                                            device=env.device), cfg.env.clip_actions, env.torque_limit)
+    effort = ObstacleEffort(script.near, cfg.env.clip_actions, env.torque_limit)
     steps = int(script.limit_steps.max())
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(steps):
