@@ -1,7 +1,7 @@
 env:
   num_envs: 4096
   seed: 0
-  clip_actions: 5.0
+  clip_actions: 10.0
   action_scale: 0.25
   cuda_graph: true
   sim:
@@ -40,7 +40,7 @@ env:
     track_lin_vel_xy:
       weight: 1.0
       params:
-        sigma: 0.25
+        sigma: 0.5
     track_ang_vel_z:
       weight: 0.5
       params:
@@ -139,6 +139,11 @@ env:
     resolution: 0.1
     border_m: 2.0
     seed: 0
+    tile_params:
+      enclosure:
+        top_max_m: 0.6
+      boxes_climb:
+        top_max_m: 0.6
   curriculum:
     enabled: true
     max_init_level: 4
