@@ -448,3 +448,33 @@ def test_spawns_keep_off_pits():
     for o, clear in offsets["gap"]:
         assert o * math.sqrt(2) + ROBOT_RADIUS_M <= clear + 1e-5
     assert max(o for o, _ in offsets["flat"]) > 0.5  # the flat tile keeps the full jitter
+
+
+@pytest.mark.slow
+def test_curriculum_demotes_by_the_commanded_path_or_the_commanded_displacement():
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.train import resolve
+
+    cfg = resolve(WALK, ["env.num_envs=2", "env.terrain.rows=3", "env.terrain.cols_per_kind=1",
+                         "env.terrain.kinds=[flat,rough]", "env.curriculum.spawn_jitter_m=0.0"], device="cpu").env
+    env = LocomotionEnv(cfg)
+    env.reset()
+    done = torch.tensor([True, False])
+
+    def move(demote_by):
+        env.cfg.curriculum.demote_by = demote_by
+        env.terrain_level.fill_(1)
+        env.spawn_xy.copy_(env.base_pos_w[:, :2])  # both stood still
+        env.commanded_distance.fill_(10.0)  # 10 m of commanded path ...
+        env.commanded_disp.copy_(torch.tensor([[0.5, 0.0], [0.5, 0.0]]))  # ... that turned back: 0.5 m net
+        env._update_curriculum(done)
+        return env.terrain_level.tolist()
+
+    assert move("path") == [0, 1]  # short of 5 m of path: down (world 1's episode did not end)
+    assert move("net") == [0, 1]  # short of 0.25 m net too
+    env.commanded_disp.zero_()
+    env.cfg.curriculum.demote_by = "net"
+    env.terrain_level.fill_(1)
+    env._update_curriculum(done)
+    assert env.terrain_level.tolist() == [1, 1]  # told to come back where it started, and it did: it stays
+    assert env.curriculum_commanded().tolist() == [0.0, 0.0]

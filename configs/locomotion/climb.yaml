@@ -99,6 +99,11 @@ env:
     enabled: true
     max_init_level: 4
     spawn_jitter_m: 1.0
+    demote_by: net           # "path" to 2026-12-22f (untried for training): with path, one training episode of
+                             # the kept policy (eval rows --commands train, 16 robots a row) sent 5, 2, 5, 5 and 3
+                             # robots down from rows 0-4, where a straight walk passes 16, 16, 16, 16 and 13, and
+                             # the runs sat at mean row ~3.6 (tops to 0.30 m); with net 2, 0, 0, 1 and 1, the
+                             # rows' net moves then up to row 5 and level at row 6 (tops to 0.43 m)
 
   map:
     size: [2.0, 1.0]         # 20 x 10 cells

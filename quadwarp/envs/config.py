@@ -178,6 +178,18 @@ class CurriculumConfig:
     spawn_jitter_m: float = 1.0
     """Uniform xy offset of the spawn point around the tile centre [m]; on tiles with obstacles near the start (gap,
     enclosure, boxes) at most what keeps the robot off them (``quadwarp.terrain.curriculum.spawn_jitter``)."""
+    demote_by: str = "path"
+    """What a robot's displacement is held against for going down a row: ``path``, half the commanded path length
+    (the integral of the commanded speed, as legged_gym); ``net``, half the displacement the commands ask for (the
+    integral of the commanded velocity turned by the base's yaw), so that a command that turns back (a second
+    heading, a backward speed) does not demote a robot that followed it (``quadwarp eval rows --commands train``:
+    the climb policy of 2026-12-22f went down from 5 of 16 robots on row 0 with ``path``)."""
+
+    def __post_init__(self):
+        from ..terrain.curriculum import DEMOTE_BY
+
+        if self.demote_by not in DEMOTE_BY:
+            raise ValueError(f"env.curriculum.demote_by must be one of {', '.join(DEMOTE_BY)}, got {self.demote_by!r}")
 
 
 @dataclass

@@ -29,7 +29,7 @@ from ..kernels.layers import MapSpec, MultiLayerMap
 from ..kernels.scene_buffers import DeviceScene
 from ..profiling import StageTimer
 from ..sim.world import LocomotionSim
-from ..terrain.curriculum import spawn_jitter
+from ..terrain.curriculum import commanded_step, curriculum_move, spawn_jitter
 from ..terrain.scene import Scene
 from . import observations as obs
 from .config import LocomotionEnvConfig
@@ -227,6 +227,7 @@ class LocomotionEnv(EnvBase):
         tiles = scene.meta.get("tiles") if isinstance(scene.meta, dict) else None
         self.tiles = tiles
         self.commanded_distance = z(n)
+        self.commanded_disp = z(n, 2)  # world-frame integral of the commanded velocity (curriculum.demote_by "net")
         self.spawn_xy = z(n, 2)
         if tiles:
             self.terrain_col = torch.arange(n, device=dev) % tiles["cols"]
@@ -539,14 +540,19 @@ class LocomotionEnv(EnvBase):
         return poses
 
     # ------------------------------------------------------------------------------------------------- reset
+    def curriculum_commanded(self) -> torch.Tensor:
+        """(N,) what each world's displacement is held against for going down a row (``curriculum.demote_by``): the
+        commanded path length, or the norm of the commanded displacement."""
+        if self.cfg.curriculum.demote_by == "net":
+            return torch.linalg.vector_norm(self.commanded_disp, dim=1)
+        return self.commanded_distance
+
     def _update_curriculum(self, done: torch.Tensor) -> None:
         """Move the worlds in ``done`` (ending an episode) up or down a row (masked: no host sync)."""
         if not self.has_curriculum:
             return
         dist = torch.norm(self.base_pos_w[:, :2] - self.spawn_xy, dim=1)
-        up = dist > 0.5 * self.tiles["tile_size_m"]
-        down = (dist < 0.5 * self.commanded_distance) & ~up
-        level = self.terrain_level + up.long() - down.long()
+        level = self.terrain_level + curriculum_move(dist, self.curriculum_commanded(), self.tiles["tile_size_m"])
         rows = self.tiles["rows"]
         wrap = torch.randint(0, rows, level.shape, device=self.device, generator=self.rng)
         level = torch.where(level >= rows, wrap, level.clamp(min=0))
@@ -585,6 +591,7 @@ class LocomotionEnv(EnvBase):
         self.sim.reset_worlds(mask, pose, self.default_joint_pos.expand(n, -1))
         self.spawn_xy.copy_(torch.where(mask[:, None], xy, self.spawn_xy))
         self.commanded_distance.masked_fill_(mask, 0.0)
+        self.commanded_disp.masked_fill_(mask[:, None], 0.0)
 
         if dr.enabled:
             self.motor_offset.copy_(torch.where(mask[:, None], self._uniform(n, dr.motor_offset_rad, 12),
@@ -722,6 +729,7 @@ class LocomotionEnv(EnvBase):
         self.feet_air_time += self.step_dt
         self.feet_contact_prev.copy_(contact)
         self.commanded_distance += torch.norm(self.commands[:, :2], dim=1) * self.step_dt
+        self.commanded_disp += commanded_step(self.commands[:, :2], self.base_yaw, self.step_dt)
 
     def _terminations_rewards(self) -> torch.Tensor:
         """Commands of the due worlds (from the draws made before), terminations, the reward (N,) and episode sums."""

@@ -6,10 +6,16 @@ from its spawn and the first termination with its cause (the env's ``termination
 world whose physics ran away). A robot that gets past half a tile has done what the curriculum promotes for; one
 that neither gets there nor terminates stopped. This is the question a stalled terrain level asks: does the policy
 fail at a row (and how), or stop in front of it?
+
+With ``commands="train"`` the robots get the env's own commands (sampled and resampled as in training) and sampled
+actions instead, for one episode, and each row also reports the curriculum's decision at the end of that episode
+(``curriculum_move``: up, stay or down): whether training's commands, not the terrain, hold the mean row below the
+rows that a straight walk passes.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -30,23 +36,38 @@ def track_step(reach: torch.Tensor, ended: torch.Tensor, dist: torch.Tensor, ter
     return reach, terminated & ~ended & ~diverged, diverged
 
 
+COMMANDS = ("straight", "train")
+
+
+def move_counts(moves: np.ndarray, counted: np.ndarray) -> dict[str, int]:
+    """How many of the ``counted`` robots' curriculum moves (+1 / 0 / -1) went up, stayed and went down."""
+    m = moves[counted]
+    return {"up": int((m > 0).sum()), "stay": int((m == 0).sum()), "down": int((m < 0).sum())}
+
+
 @torch.no_grad()
 def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None = None, seed: int = 0,
-                  speed: float = 0.9, time_s: float = 8.0, domain_rand: bool = False,
-                  overrides: list[str] | None = None, config: str | Path | None = None) -> dict[str, Any]:
+                  speed: float = 0.9, time_s: float | None = None, domain_rand: bool = False,
+                  overrides: list[str] | None = None, config: str | Path | None = None,
+                  commands: str = "straight") -> dict[str, Any]:
     """Run ``per_row`` robots on each curriculum row of the checkpoint's config (or of ``config``, an experiment
-    YAML: e.g. the walking policy a leap run starts from, on the leap curriculum); returns a JSON-ready dict."""
+    YAML: e.g. the walking policy a leap run starts from, on the leap curriculum) for ``time_s`` (default 8 s
+    straight, one episode with ``commands="train"``); returns a JSON-ready dict."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from ..envs.locomotion import LocomotionEnv
     from ..learn.ppo import load_policy
+    from ..terrain.curriculum import curriculum_move
     from .skills import eval_config, resolve_checkpoint
 
+    if commands not in COMMANDS:
+        raise ValueError(f"commands must be one of {', '.join(COMMANDS)}, got {commands!r}")
+    train = commands == "train"
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
     cfg_path = Path(config) if config is not None else cfg_path
     cfg = eval_config(cfg_path, None, device, seed, domain_rand, ["env.curriculum.enabled=true", *(overrides or [])],
-                      always_terminating=())
+                      always_terminating=(), long_episodes=not train)
     if not cfg.env.terrain.kinds:
         raise ValueError("eval rows needs a curriculum terrain (env.terrain.kinds is empty)")
     rows = int(cfg.env.terrain.rows)
@@ -56,48 +77,69 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     env.terrain_level.copy_(row_of)
     td = env.reset()  # no episode has run: the curriculum keeps the rows just set
     policy = load_policy(ckpt, env, cfg.ppo.device)
-    env.set_commands(torch.tensor([[float(speed), 0.0]]), env.base_yaw.clone())  # straight ahead, as spawned
+    if not train:
+        env.set_commands(torch.tensor([[float(speed), 0.0]]), env.base_yaw.clone())  # straight ahead, as spawned
+    if time_s is None:
+        time_s = float(cfg.env.terminations.episode_length_s) if train else 8.0
     start = env.base_pos_w[:, :2].clone()
     n = env.num_envs
     reach = torch.zeros(n, device=env.device)
     ended = torch.zeros(n, dtype=torch.bool, device=env.device)
+    gone = torch.zeros(n, dtype=torch.bool, device=env.device)  # diverged: no curriculum move counted
+    moves = torch.zeros(n, dtype=torch.long, device=env.device)
     cause = [""] * n
     steps = max(1, int(round(time_s / env.step_dt)))
+    tile_m = float(env.tiles["tile_size_m"])
     t_build = time.perf_counter() - t0
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(steps):
+    # train: sampled actions and the episode's end by any cause (a timeout too) ends the robot's trial
+    with set_exploration_type(ExplorationType.RANDOM if train else ExplorationType.DETERMINISTIC):
+        every = max(1, int(round(5.0 / env.step_dt)))  # a progress line on stderr every 5 simulated seconds
+        for k in range(steps):
+            if k and k % every == 0:
+                print(f"eval rows: {k * env.step_dt:.0f} of {steps * env.step_dt:.0f} s simulated, "
+                      f"{time.perf_counter() - t0 - t_build:.0f} s", file=sys.stderr, flush=True)
             td = policy.actor(td)
             out = env.step(td)["next"]
+            term = out["terminated"].reshape(-1)
             d = torch.norm(env.base_pos_w[:, :2] - start, dim=1).nan_to_num_(nan=0.0)
-            reach, newly, diverged = track_step(reach, ended, d, out["terminated"].reshape(-1), env.diverged)
-            idx = torch.nonzero(newly).flatten().tolist()
+            reach, newly, diverged = track_step(reach, ended, d, out["done"].reshape(-1) if train else term,
+                                                env.diverged)
+            # the row change of an episode ending now (the env resets it only when stepped by a collector)
+            moves = torch.where(newly, curriculum_move(d, env.curriculum_commanded(), tile_m), moves)
+            idx = torch.nonzero(newly & term).flatten().tolist()
             for i, c in zip(idx, env.termination_causes(idx) if idx else []):
                 cause[i] = c or "terminated"
             for i in torch.nonzero(diverged).flatten().tolist():
                 cause[i] = "diverged"
             ended |= newly | diverged
+            gone |= diverged
             td = out
     tiles = env.tiles
     half = 0.5 * float(tiles["tile_size_m"])
-    reach_np, ended_np = reach.cpu().numpy(), ended.cpu().numpy()
+    # robots still on their first episode: the move the curriculum would make if it ended now
+    moves = torch.where(~ended, curriculum_move(d, env.curriculum_commanded(), tile_m), moves)
+    moves_np, counted_np = moves.cpu().numpy(), (~gone).cpu().numpy()
+    reach_np = reach.cpu().numpy()
+    term_np = np.array([bool(c) for c in cause])
     kind_of = np.array(tiles["kinds"])[env.terrain_col.cpu().numpy()]  # each robot's tile kind (its column's)
     rows_out = []
     for r in range(rows):
         w = np.arange(r * per_row, (r + 1) * per_row)
         passed = reach_np[w] > half
         failures: dict[str, int] = {}
-        for i in w[~passed & ended_np[w]]:
+        for i in w[~passed & term_np[w]]:
             failures[cause[i]] = failures.get(cause[i], 0) + 1
         by_kind = {str(k): {"passed": int(passed[kind_of[w] == k].sum()), "trials": int((kind_of[w] == k).sum())}
                    for k in dict.fromkeys(kind_of[w])}
         rows_out.append({"row": r, "difficulty": round(float(tiles["difficulty"][r]), 4),
                          "passed": int(passed.sum()), "trials": per_row, "pass_rate": float(passed.mean()),
-                         "stopped": int((~passed & ~ended_np[w]).sum()),
+                         "stopped": int((~passed & ~term_np[w]).sum()),
                          "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures,
-                         "by_kind": by_kind})
+                         "by_kind": by_kind, "curriculum": move_counts(moves_np[w], counted_np[w])})
     return {"checkpoint": str(ckpt), "config": None if cfg_path is None else str(cfg_path), "device": str(env.device),
             "kinds": list(cfg.env.terrain.kinds), "rows": rows,
-            "per_row": per_row, "seed": seed, "speed_mps": float(speed), "time_s": steps * env.step_dt,
+            "per_row": per_row, "seed": seed, "commands": commands, "speed_mps": None if train else float(speed),
+            "time_s": steps * env.step_dt,
             "domain_rand": bool(domain_rand), "pass_distance_m": half, "build_s": round(t_build, 2),
             "rollout_s": round(time.perf_counter() - t0 - t_build, 2), "host": host_info(str(env.device)),
             "results": rows_out}
@@ -108,17 +150,22 @@ def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path
     from .skills import failures_text, start_report
 
     paths = start_report(result, out, "rows")
+    how = (f"the training commands and sampled actions for {result['time_s']:.1f} s (each robot's first episode)"
+           if result.get("commands") == "train" else
+           f"{result['speed_mps']} m/s straight ahead for {result['time_s']:.1f} s")
     lines = ["# Curriculum rows", "", f"checkpoint `{result['checkpoint']}`, terrain {', '.join(result['kinds'])}, "
-             f"{result['per_row']} robots a row, {result['speed_mps']} m/s straight ahead for {result['time_s']:.1f} s, "
-             f"passed = beyond {result['pass_distance_m']:.1f} m, seed {result['seed']}, device {result['device']}", "",
+             f"{result['per_row']} robots a row, {how}, passed = beyond {result['pass_distance_m']:.1f} m, "
+             f"curriculum = the row change at the episode's end (or now), seed {result['seed']}, "
+             f"device {result['device']}", "",
              host_text(result.get("host")), "",
-             "| row | difficulty | passed | stopped | reach [m] | failures | passed by kind |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             "| row | difficulty | passed | stopped | reach [m] | failures | passed by kind "
+             "| curriculum up / stay / down |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in result["results"]:
         fails = failures_text(r["failures"])
         kinds = ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in r["by_kind"].items())
+        c = r["curriculum"]
         lines.append(f"| {r['row']} | {r['difficulty']:.2f} | {r['passed']}/{r['trials']} | {r['stopped']} | "
-                     f"{r['mean_reach_m']:.2f} | {fails} | {kinds} |")
+                     f"{r['mean_reach_m']:.2f} | {fails} | {kinds} | {c['up']} / {c['stay']} / {c['down']} |")
     paths["md"].write_text("\n".join(lines) + "\n")
 
     import matplotlib
@@ -131,6 +178,7 @@ def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(x, [r["pass_rate"] for r in res], "o-", label="passed")
     ax.plot(x, [r["stopped"] / r["trials"] for r in res], "s--", label="stopped")
+    ax.plot(x, [r["curriculum"]["down"] / r["trials"] for r in res], "v:", label="curriculum down")
     ax.set_xlabel("curriculum row")
     ax.set_ylabel("fraction of robots")
     ax.set_ylim(-0.05, 1.05)

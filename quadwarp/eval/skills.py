@@ -266,17 +266,19 @@ def resolve_checkpoint(path: str | Path) -> tuple[Path, Path | None]:
 
 def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None, seed: int, domain_rand: bool = True,
                 overrides: list[str] | None = None, always_terminating: tuple[str, ...] = ALWAYS_TERMINATING,
-                contacts_fail: bool = True):
+                contacts_fail: bool = True, long_episodes: bool = True):
     """The evaluation's config from a policy's training config: episodes longer than any trial (the script ends
-    them), the seed, domain randomization on or off, ``overrides``, and the ``always_terminating`` contacts added to
-    the training config's terminating ones (``eval rows`` passes none: it asks what the training sees). Friction is
-    drawn uniformly (Table I) whatever the training drew (``friction_log_uniform``). ``contacts_fail=False`` (a
-    diagnosis, not the protocol) lets no contact end a trial: is a miss the trunk's clearance or the skill itself?"""
+    them; ``long_episodes=False`` keeps the training's), the seed, domain randomization on or off, ``overrides``,
+    and the ``always_terminating`` contacts added to the training config's terminating ones (``eval rows`` passes
+    none: it asks what the training sees). Friction is drawn uniformly (Table I) whatever the training drew
+    (``friction_log_uniform``). ``contacts_fail=False`` (a diagnosis, not the protocol) lets no contact end a trial:
+    is a miss the trunk's clearance or the skill itself?"""
     from ..learn.train import resolve
 
     cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}",
                              "env.domain_rand.friction_log_uniform=false",
-                             "env.terminations.episode_length_s=1000", f"env.seed={seed}", *(overrides or [])],
+                             *(["env.terminations.episode_length_s=1000"] if long_episodes else []),
+                             f"env.seed={seed}", *(overrides or [])],
                   num_envs=num_envs, device=device)
     term = cfg.env.terminations
     term.contact_groups = () if not contacts_fail else tuple(term.contact_groups) + tuple(

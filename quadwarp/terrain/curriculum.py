@@ -81,6 +81,28 @@ ROBOT_RADIUS_M = 0.35
 """Horizontal reach of a standing Go2 from its base (feet, head) [m], for keeping spawns off obstacles."""
 
 
+DEMOTE_BY = ("path", "net")
+
+
+def commanded_step(lin_vel_xy, yaw, dt: float):
+    """(N, 2) the world-frame displacement that base-frame velocity commands ``lin_vel_xy`` (N, 2) ask for over
+    ``dt`` at base yaw ``yaw`` (N,): what ``curriculum.demote_by="net"`` sums over an episode. Torch tensors."""
+    import torch
+
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    vx, vy = lin_vel_xy[:, 0], lin_vel_xy[:, 1]
+    return torch.stack((c * vx - s * vy, s * vx + c * vy), dim=1) * dt
+
+
+def curriculum_move(dist_m, commanded_m, tile_size_m: float):
+    """The row change (+1, 0 or -1, as legged_gym's ``terrain_levels_vel``) of robots ending an episode ``dist_m``
+    from their spawn after commands that asked for ``commanded_m`` of travel: up past half a tile, down short of half
+    the commanded distance (and not up). Tensors or arrays, elementwise, of the input's kind (no host sync)."""
+    up = dist_m > 0.5 * float(tile_size_m)
+    down = (dist_m < 0.5 * commanded_m) & ~up
+    return up.astype(np.int64) - down.astype(np.int64) if isinstance(up, np.ndarray) else up.long() - down.long()
+
+
 def spawn_jitter(tile_meta: list[dict[str, Any]], jitter_m: float, robot_radius_m: float = ROBOT_RADIUS_M
                  ) -> np.ndarray:
     """Per tile, the spawn jitter [m] (a robot starts uniformly in [-j, j]^2 around the tile centre): ``jitter_m``,
