@@ -1,5 +1,5 @@
 """The curriculum's row rule (``curriculum_move``, legged_gym's ``terrain_levels_vel``): torch on every device
-against its NumPy form and hand-worked cases."""
+against a plain-Python reference and hand-worked cases."""
 
 import numpy as np
 import pytest
@@ -16,18 +16,17 @@ def reference(dist, commanded, tile):
 
 
 def test_hand_worked_cases():
-    dist = np.array([4.1, 4.0, 3.0, 1.0, 1.0, 0.0])
-    commanded = np.array([20.0, 0.0, 5.0, 2.0, 2.1, 0.0])
+    dist = torch.tensor([4.1, 4.0, 3.0, 1.0, 1.0, 0.0])
+    commanded = torch.tensor([20.0, 0.0, 5.0, 2.0, 2.1, 0.0])
     # past 4 m up whatever was commanded; 4.0 m is not past; 3 of 5 stays; 1 of 2 stays (not short); 1 of 2.1 down
     assert curriculum_move(dist, commanded, 8.0).tolist() == [1, 0, 0, 0, -1, 0]
 
 
 @pytest.mark.parametrize("device", DEVICES)
-def test_torch_matches_numpy_and_the_reference(device):
+def test_torch_matches_the_reference(device):
     rng = np.random.default_rng(0)
     dist, commanded = rng.uniform(0, 8, 256), rng.uniform(0, 16, 256)
     want = reference(dist, commanded, 8.0)
-    assert curriculum_move(dist, commanded, 8.0).tolist() == want
     got = curriculum_move(torch.tensor(dist, device=device), torch.tensor(commanded, device=device), 8.0)
     assert got.dtype == torch.long and got.device.type == torch.device(device).type and got.cpu().tolist() == want
     assert {-1, 0, 1} == set(want)

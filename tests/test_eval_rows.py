@@ -55,9 +55,11 @@ def test_a_diverged_world_ends_its_trial_without_counting_its_position():
 @pytest.mark.slow
 def test_eval_rows_train_commands_report_the_curriculum_move(tmp_path):
     # one training episode (0.2 s here: the probe keeps the config's episode length), ending in a timeout, and its
-    # curriculum move; nobody walks 2 m in 0.2 s, so nobody goes up
+    # curriculum move; told to go 1 m/s straight on, nobody walks 2 m in 0.2 s (up), nor from a standstill the
+    # 0.1 m (half the 0.2 m commanded) that keeps its row: every robot goes down
     out = tmp_path / "rows"
     cmd = [sys.executable, "-m", "quadwarp", "eval", "rows", str(WALK), *SMALL, "env.terminations.episode_length_s=0.2",
+           "env.commands.lin_vel_x=[1.0,1.0]", "env.commands.lin_vel_y=[0.0,0.0]",
            "--per-row", "2", "--commands", "train", "--device", "cpu", "--out", str(out), "--config", str(LEAP)]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -65,7 +67,7 @@ def test_eval_rows_train_commands_report_the_curriculum_move(tmp_path):
     assert result["commands"] == "train" and result["speed_mps"] is None and result["time_s"] == pytest.approx(0.2)
     for r in result["results"]:
         c = r["curriculum"]
-        assert c["up"] == 0 and c["stay"] + c["down"] == 2 and r["passed"] == 0
+        assert c == {"up": 0, "stay": 0, "down": 2} and r["passed"] == 0
         assert r["stopped"] + sum(r["failures"].values()) == 2  # a timeout is no failure
     md = (out / "rows.md").read_text()
     assert "the training commands and sampled actions for 0.2 s" in md and "curriculum up / stay / down" in md

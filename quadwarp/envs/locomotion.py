@@ -547,12 +547,16 @@ class LocomotionEnv(EnvBase):
             return torch.linalg.vector_norm(self.commanded_disp, dim=1)
         return self.commanded_distance
 
+    def curriculum_moves(self) -> torch.Tensor:
+        """(N,) the row change (+1, 0, -1: ``curriculum_move``) each world's episode would get if it ended now."""
+        dist = torch.norm(self.base_pos_w[:, :2] - self.spawn_xy, dim=1)
+        return curriculum_move(dist, self.curriculum_commanded(), self.tiles["tile_size_m"])
+
     def _update_curriculum(self, done: torch.Tensor) -> None:
         """Move the worlds in ``done`` (ending an episode) up or down a row (masked: no host sync)."""
         if not self.has_curriculum:
             return
-        dist = torch.norm(self.base_pos_w[:, :2] - self.spawn_xy, dim=1)
-        level = self.terrain_level + curriculum_move(dist, self.curriculum_commanded(), self.tiles["tile_size_m"])
+        level = self.terrain_level + self.curriculum_moves()
         rows = self.tiles["rows"]
         wrap = torch.randint(0, rows, level.shape, device=self.device, generator=self.rng)
         level = torch.where(level >= rows, wrap, level.clamp(min=0))
@@ -729,7 +733,8 @@ class LocomotionEnv(EnvBase):
         self.feet_air_time += self.step_dt
         self.feet_contact_prev.copy_(contact)
         self.commanded_distance += torch.norm(self.commands[:, :2], dim=1) * self.step_dt
-        self.commanded_disp += commanded_step(self.commands[:, :2], self.base_yaw, self.step_dt)
+        if self.cfg.curriculum.demote_by == "net":  # only that rule reads it
+            self.commanded_disp += commanded_step(self.commands[:, :2], self.base_yaw, self.step_dt)
 
     def _terminations_rewards(self) -> torch.Tensor:
         """Commands of the due worlds (from the draws made before), terminations, the reward (N,) and episode sums."""

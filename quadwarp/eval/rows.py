@@ -57,7 +57,6 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
 
     from ..envs.locomotion import LocomotionEnv
     from ..learn.ppo import load_policy
-    from ..terrain.curriculum import curriculum_move
     from .skills import eval_config, resolve_checkpoint
 
     if commands not in COMMANDS:
@@ -89,7 +88,6 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     moves = torch.zeros(n, dtype=torch.long, device=env.device)
     cause = [""] * n
     steps = max(1, int(round(time_s / env.step_dt)))
-    tile_m = float(env.tiles["tile_size_m"])
     t_build = time.perf_counter() - t0
     # train: sampled actions and the episode's end by any cause (a timeout too) ends the robot's trial
     with set_exploration_type(ExplorationType.RANDOM if train else ExplorationType.DETERMINISTIC):
@@ -105,7 +103,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
             reach, newly, diverged = track_step(reach, ended, d, out["done"].reshape(-1) if train else term,
                                                 env.diverged)
             # the row change of an episode ending now (the env resets it only when stepped by a collector)
-            moves = torch.where(newly, curriculum_move(d, env.curriculum_commanded(), tile_m), moves)
+            moves = torch.where(newly, env.curriculum_moves(), moves)
             idx = torch.nonzero(newly & term).flatten().tolist()
             for i, c in zip(idx, env.termination_causes(idx) if idx else []):
                 cause[i] = c or "terminated"
@@ -117,7 +115,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     tiles = env.tiles
     half = 0.5 * float(tiles["tile_size_m"])
     # robots still on their first episode: the move the curriculum would make if it ended now
-    moves = torch.where(~ended, curriculum_move(d, env.curriculum_commanded(), tile_m), moves)
+    moves = torch.where(~ended, env.curriculum_moves(), moves)
     moves_np, counted_np = moves.cpu().numpy(), (~gone).cpu().numpy()
     reach_np = reach.cpu().numpy()
     term_np = np.array([bool(c) for c in cause])

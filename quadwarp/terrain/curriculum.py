@@ -97,10 +97,10 @@ def commanded_step(lin_vel_xy, yaw, dt: float):
 def curriculum_move(dist_m, commanded_m, tile_size_m: float):
     """The row change (+1, 0 or -1, as legged_gym's ``terrain_levels_vel``) of robots ending an episode ``dist_m``
     from their spawn after commands that asked for ``commanded_m`` of travel: up past half a tile, down short of half
-    the commanded distance (and not up). Tensors or arrays, elementwise, of the input's kind (no host sync)."""
+    the commanded distance (and not up). Torch tensors, elementwise (no host sync)."""
     up = dist_m > 0.5 * float(tile_size_m)
     down = (dist_m < 0.5 * commanded_m) & ~up
-    return up.astype(np.int64) - down.astype(np.int64) if isinstance(up, np.ndarray) else up.long() - down.long()
+    return up.long() - down.long()
 
 
 def spawn_jitter(tile_meta: list[dict[str, Any]], jitter_m: float, robot_radius_m: float = ROBOT_RADIUS_M
