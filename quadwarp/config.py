@@ -15,6 +15,7 @@ checking every key and type; ``save_config`` writes the resolved config that a r
 from __future__ import annotations
 
 import ast
+import copy
 import dataclasses
 import inspect
 import os
@@ -59,7 +60,8 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
 
 
 def apply_override(cfg: T, item: str) -> T:
-    """A copy of ``cfg`` with one ``a.b.c=value`` override applied (the value is parsed as YAML)."""
+    """A copy of ``cfg`` with one ``a.b.c=value`` override applied (the value is parsed as YAML). A key into a
+    dict-typed field sets one entry and keeps the others (``env.rewards.collision.params.threshold=2``)."""
     key, sep, text = item.partition("=")
     key = key.strip()
     if not sep or not key or any(not part for part in key.split(".")):
@@ -68,10 +70,32 @@ def apply_override(cfg: T, item: str) -> T:
         value = yaml.safe_load(text) if text.strip() else ""
     except yaml.YAMLError as err:
         raise ConfigError(f"override {item!r}: value is not valid YAML: {err}") from None
+    parts, value = _into_dict_field(cfg, key.split("."), value, item)
     nested: Any = value
-    for part in reversed(key.split(".")):
+    for part in reversed(parts):
         nested = {part: nested}
     return _merge(cfg, nested, "")
+
+
+def _into_dict_field(cfg: Any, parts: list[str], value: Any, item: str) -> tuple[list[str], Any]:
+    """A key that runs past a dict-typed field into its entries (``env.terrain.tile_params.enclosure.top_max_m``)
+    sets that one entry, the dict's others kept: returns the key up to the field and the field's new dict. Any other
+    key comes back as it was (``_merge`` checks it)."""
+    obj = cfg
+    for i, part in enumerate(parts):
+        if not (dataclasses.is_dataclass(obj) and part in {f.name for f in dataclasses.fields(obj)}):
+            break
+        obj = getattr(obj, part)
+        if isinstance(obj, dict) and i + 1 < len(parts):
+            new = copy.deepcopy(obj)
+            entry = new
+            for j, sub in enumerate(parts[i + 1:-1], start=i + 1):
+                entry = entry.setdefault(sub, {})
+                if not isinstance(entry, dict):
+                    raise ConfigError(f"override {item!r}: {'.'.join(parts[:j + 1])!r} is {entry!r}, not a mapping")
+            entry[parts[-1]] = value
+            return parts[:i + 1], new
+    return parts, value
 
 
 def to_dict(cfg: Any) -> Any:

@@ -63,6 +63,26 @@ def test_load_config_file_and_overrides(tmp_path):
     assert to_dict(cfg) == {"name": "y", "dims": [4, 5, 6], "inner": {"width": 7, "scale_m": 2.0}}
 
 
+def test_override_into_a_dict_field_keeps_its_other_entries():
+    from quadwarp.envs.config import LocomotionEnvConfig as Env
+
+    start = ["terrain.tile_params={enclosure: {top_max_m: 0.6}, boxes_climb: {top_max_m: 0.6}}",
+             "rewards.collision.params={groups: [trunk], threshold: 1.0}"]
+    cfg = load_config(Env, None, [*start, "terrain.tile_params.enclosure.top_max_m=0.7",
+                                  "terrain.tile_params.gap.gap_max_m=0.9", "rewards.collision.params.threshold=2"])
+    assert cfg.terrain.tile_params == {"enclosure": {"top_max_m": 0.7}, "boxes_climb": {"top_max_m": 0.6},
+                                       "gap": {"gap_max_m": 0.9}}
+    assert cfg.rewards.collision.params == {"groups": ["trunk"], "threshold": 2}
+    # a key that stops at the entry or at the field still replaces it whole
+    assert load_config(Env, None, [*start, "terrain.tile_params.enclosure={}"]).terrain.tile_params == {
+        "enclosure": {}, "boxes_climb": {"top_max_m": 0.6}}
+    assert load_config(Env, None, [*start, "terrain.tile_params={gap: {}}"]).terrain.tile_params == {"gap": {}}
+    with pytest.raises(ConfigError, match=r"'rewards\.collision\.params\.threshold' is 1\.0, not a mapping"):
+        load_config(Env, None, [*start, "rewards.collision.params.threshold.low=1"])
+    with pytest.raises(ConfigError, match=r"'terrain\.tile_params\.enclosure'.*expected dict"):
+        load_config(Env, None, ["terrain.tile_params.enclosure=0.5"])
+
+
 def test_config_errors_name_the_key(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text("inner:\n  widht: 7\n")
