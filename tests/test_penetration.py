@@ -118,5 +118,7 @@ def test_soft_trunk_env_measures_the_trunk_inside_a_block_and_eval_makes_it_hard
     assert float(env.episode_sums["penetration_depth"][1]) < 0.0 and float(env.contact_force_norm[1, :3].sum()) == 0
     with pytest.raises(ValueError, match="env.rewards.penetration_depth has a weight but env.sim.penetrable_bodies"):
         LocomotionEnv(resolve(CLIMB, [o for o in over if "penetrable" not in o], device="cpu").env, scene=scene)
-    assert eval_config(CLIMB, 2, "cpu", 0, overrides=over).env.sim.penetrable_bodies == []  # the protocol: hard
+    hard = eval_config(CLIMB, 2, "cpu", 0, overrides=over).env  # the protocol: hard, so no penetration terms
+    assert hard.sim.penetrable_bodies == [] and hard.rewards.penetration_depth.weight == 0.0
+    assert hard.rewards.penetration_volume.weight == 0.0
     assert eval_config(CLIMB, 2, "cpu", 0, overrides=over, hard_dynamics=False).env.sim.penetrable_bodies == ["base"]

@@ -273,7 +273,8 @@ def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None,
     none: it asks what the training sees). Friction is drawn uniformly (Table I) whatever the training drew
     (``friction_log_uniform``). ``contacts_fail=False`` (a diagnosis, not the protocol) lets no contact end a trial:
     is a miss the trunk's clearance or the skill itself? ``hard_dynamics`` (the protocol) makes every body collide,
-    whatever soft-dynamics stage (``sim.penetrable_bodies``) the policy trained in."""
+    whatever soft-dynamics stage (``sim.penetrable_bodies``) the policy trained in, and turns the penetration
+    reward terms off with it."""
     from ..learn.train import resolve
 
     cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}",
@@ -284,8 +285,9 @@ def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None,
     term = cfg.env.terminations
     term.contact_groups = () if not contacts_fail else tuple(term.contact_groups) + tuple(
         g for g in always_terminating if g not in term.contact_groups)
-    if hard_dynamics:
+    if hard_dynamics:  # and no penetration terms, which need penetrable bodies (no reward is read here)
         cfg.env.sim.penetrable_bodies = []
+        cfg.env.rewards.penetration_depth.weight = cfg.env.rewards.penetration_volume.weight = 0.0
     return cfg
 
 
