@@ -16,7 +16,9 @@ PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
 if [ -n "${RUN_FROM:-}" ] && [ ! -d ~/runs/$SKILL/"$(basename "$RUN_FROM")" ]; then
   mkdir -p ~/runs/$SKILL && cp -r "$RUN_FROM" ~/runs/$SKILL/ && touch ~/runs/$SKILL/"$(basename "$RUN_FROM")"
 fi
-RUN=$(ls -td ~/runs/$SKILL/*/ 2>/dev/null | head -1)
+# NEW_RUN=1: a new run even where one exists (a stage: INIT=$(ls -td ~/runs/climb/*/ | head -1)checkpoints/policy.pt
+# NEW_RUN=1 starts a hard-dynamics run from the soft-dynamics run before it); later segments resume the newest
+RUN=$([ -n "${NEW_RUN:-}" ] || ls -td ~/runs/$SKILL/*/ 2>/dev/null | head -1)
 # a specialist's new run starts from its kept policy (checkpoints/$SKILL/policy.pt: quadwarp.learn.keep), else from
 # the walking policy; INIT= (empty) starts from random weights, as walk does
 if [ -z "${INIT+set}" ] && [ "$SKILL" != walk ]; then
@@ -25,7 +27,10 @@ fi
 if [ -n "$RUN" ]; then RES="--resume $RUN"; else RES="${INIT:+ppo.init_from=$INIT}"; fi
 python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-4096}" --device cuda:0 \
   --stop-at $(( $(date +%s) + ${1:-500} )) $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG \
-  "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tail -40 | sed "s/^/[$SKILL] /"
+  "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tee ~/train_$SKILL.log | tail -40 |
+  sed "s/^/[$SKILL] /"
+# the CUDA-graph fallback notices (env stages, PPO update) come before the last 40 lines: repeat them
+grep "^quadwarp: \|^\[ppo\] the update cannot" ~/train_$SKILL.log | sort -u | sed "s/^/[$SKILL] /"
 RUN=$(ls -td ~/runs/$SKILL/*/ | head -1)
 # latest.pt (networks, optimizer, RNG; ~7 MB) comes home too: a machine taken back loses nothing but the segment
 mkdir -p ~/seg/$SKILL && cp "$RUN/metrics.csv" "$RUN/config.yaml" "$RUN/checkpoints/policy.pt" \
