@@ -19,6 +19,8 @@ env:
     device: cuda:0
     boxes_per_world: 16
     box_radius_m: 0.0
+    joint_damping: null
+    penetrable_bodies: []
   commands:
     resampling_time_s: 10.0
     lin_vel_x:
@@ -92,6 +94,12 @@ env:
       params:
         min_command: 0.2
         ratio: 0.25
+    penetration_depth:
+      weight: 0.0
+      params: {}
+    penetration_volume:
+      weight: 0.0
+      params: {}
     termination:
       weight: 0.0
       params: {}
@@ -194,7 +202,7 @@ ppo:
   timeout_bootstrap: next
   log_interval: 10
   tensorboard: true
-  init_from: /work/main/checkpoints/climb/policy.pt
+  init_from: /root/runs_soft/20261223-163345/checkpoints/policy.pt
   init_curriculum: true
   cuda_graph: true
   fused_adam: true
