@@ -64,13 +64,14 @@ def apply_override(cfg: T, item: str) -> T:
     dict-typed field sets one entry and keeps the others (``env.rewards.collision.params.threshold=2``)."""
     key, sep, text = item.partition("=")
     key = key.strip()
-    if not sep or not key or any(not part for part in key.split(".")):
+    parts = key.split(".")
+    if not sep or not key or any(not part for part in parts):
         raise ConfigError(f"override {item!r}: expected KEY=VALUE with a dotted KEY such as ppo.gamma=0.99")
     try:
         value = yaml.safe_load(text) if text.strip() else ""
     except yaml.YAMLError as err:
         raise ConfigError(f"override {item!r}: value is not valid YAML: {err}") from None
-    parts, value = _into_dict_field(cfg, key.split("."), value, item)
+    parts, value = _into_dict_field(cfg, parts, value, item)
     nested: Any = value
     for part in reversed(parts):
         nested = {part: nested}

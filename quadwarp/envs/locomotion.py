@@ -155,7 +155,7 @@ class LocomotionEnv(EnvBase):
         self._feet_offset = torch.as_tensor(sim.shape_offset[feet], **f32)
         self.feet_pos_w = z(n, 4, 3)
         self._pen_local, self._pen_body = self._penetration_points(sim)
-        weighted = [k for k in ("penetration_depth", "penetration_volume") if self.reward_terms[k].weight != 0.0]
+        weighted = [k for k in penetration.TERMS if self.reward_terms[k].weight != 0.0]
         if weighted and not len(self._pen_body):
             raise ValueError(f"env.rewards.{weighted[0]} has a weight but env.sim.penetrable_bodies is empty: the "
                              "penetration rewards measure penetrable bodies only (e.g. env.sim.penetrable_bodies=[base])")

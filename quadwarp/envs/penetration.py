@@ -15,6 +15,9 @@ import torch
 from ..terrain.scene import quat_to_matrix
 from .observations import quat_rotate, quat_rotate_inverse
 
+TERMS = ("penetration_depth", "penetration_volume")
+"""The reward terms (``quadwarp.envs.rewards``) that read these depths: they need penetrable bodies."""
+
 BOX_GRID = (np.linspace(-1.0, 1.0, 5), np.array([-1.0, 1.0]), np.array([-1.0, 1.0]))
 """A box shape's sample points, as fractions of its half extents along x, y and z."""
 

@@ -275,6 +275,7 @@ def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None,
     is a miss the trunk's clearance or the skill itself? ``hard_dynamics`` (the protocol) makes every body collide,
     whatever soft-dynamics stage (``sim.penetrable_bodies``) the policy trained in, and turns the penetration
     reward terms off with it."""
+    from ..envs.penetration import TERMS as PENETRATION_TERMS
     from ..learn.train import resolve
 
     cfg = resolve(cfg_path, [f"env.domain_rand.enabled={str(bool(domain_rand)).lower()}",
@@ -287,7 +288,8 @@ def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None,
         g for g in always_terminating if g not in term.contact_groups)
     if hard_dynamics:  # and no penetration terms, which need penetrable bodies (no reward is read here)
         cfg.env.sim.penetrable_bodies = []
-        cfg.env.rewards.penetration_depth.weight = cfg.env.rewards.penetration_volume.weight = 0.0
+        for name in PENETRATION_TERMS:
+            getattr(cfg.env.rewards, name).weight = 0.0
     return cfg
 
 
