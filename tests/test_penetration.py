@@ -113,6 +113,9 @@ def test_soft_trunk_env_measures_the_trunk_inside_a_block_and_eval_makes_it_hard
     assert 0 < int(inside.sum()) < 22  # only the front part is in
     assert penetration_volume(env)[1] == pytest.approx(float(((env.penetration_speed[1] + 1e-3) * inside).sum()))
     assert float(penetration_depth(env)[0]) == 0.0 and float(penetration_depth(env)[1]) > 0.0
+    resting = float((env.penetration[1] * (env.penetration_speed[1] + 1.0)).sum())  # a floor of 1: depth counts
+    assert float(penetration_depth(env, speed_floor=1.0)[1]) == pytest.approx(resting)
+    assert resting > float(penetration_depth(env)[1]) + float(env.penetration[1].sum()) * 0.99
     td = env.step(TensorDict({"action": torch.zeros(2, 12)}, batch_size=[2]))["next"]
     assert not bool(td["terminated"][1])  # a trunk that collides with nothing never ends the episode on contact
     assert float(env.episode_sums["penetration_depth"][1]) < 0.0 and float(env.contact_force_norm[1, :3].sum()) == 0

@@ -83,10 +83,10 @@ class RewardsConfig:
     """Feet on a pit's floor or walls (gap tiles: ground at z = 0); off by default, on for leaping."""
     stall: RewardTerm = _term(0.0, min_command=0.2, ratio=0.25)
     """Not moving along a command to go; off by default, on for the specialists."""
-    penetration_depth: RewardTerm = _term(0.0)
-    """Penetrable bodies' depth in the terrain times speed (``sim.penetrable_bodies``); off by default."""
-    penetration_volume: RewardTerm = _term(0.0)
-    """Penetrable bodies' points inside the terrain times speed; off by default."""
+    penetration_depth: RewardTerm = _term(0.0, speed_floor=1e-3)
+    """Penetrable bodies' depth in the terrain times (speed + floor) (``sim.penetrable_bodies``); off by default."""
+    penetration_volume: RewardTerm = _term(0.0, speed_floor=1e-3)
+    """Penetrable bodies' points inside the terrain times (speed + floor); off by default."""
     termination: RewardTerm = _term(0.0)
     """Penalty on terminated (not truncated) episodes."""
 

@@ -103,16 +103,17 @@ def stall(env, min_command: float = 0.2, ratio: float = 0.25) -> torch.Tensor:
     return ((speed > min_command) & (along < ratio * speed)).float()
 
 
-def penetration_depth(env) -> torch.Tensor:
-    """Sum over the penetrable bodies' sample points of depth in the terrain [m] times (speed + 1e-3) [m/s]: Robot
-    Parkour Learning's soft-dynamics penalty (``sim.penetrable_bodies``; 0 without them)."""
-    return torch.sum(env.penetration * (env.penetration_speed + 1e-3), dim=1)
+def penetration_depth(env, speed_floor: float = 1e-3) -> torch.Tensor:
+    """Sum over the penetrable bodies' sample points of depth in the terrain [m] times (speed + ``speed_floor``)
+    [m/s]: Robot Parkour Learning's soft-dynamics penalty (``sim.penetrable_bodies``; 0 without them). Their floor,
+    1e-3, lets a body resting in an edge cost almost nothing; a floor of 1 charges resting depth too."""
+    return torch.sum(env.penetration * (env.penetration_speed + speed_floor), dim=1)
 
 
-def penetration_volume(env) -> torch.Tensor:
-    """Sum over the penetrable bodies' sample points inside the terrain of (speed + 1e-3) [m/s]: how much of the
-    body is in, at what speed (Robot Parkour Learning's volume term)."""
-    return torch.sum((env.penetration > 0.0) * (env.penetration_speed + 1e-3), dim=1)
+def penetration_volume(env, speed_floor: float = 1e-3) -> torch.Tensor:
+    """Sum over the penetrable bodies' sample points inside the terrain of (speed + ``speed_floor``) [m/s]: how
+    much of the body is in, at what speed (Robot Parkour Learning's volume term)."""
+    return torch.sum((env.penetration > 0.0) * (env.penetration_speed + speed_floor), dim=1)
 
 
 def termination(env) -> torch.Tensor:
