@@ -251,6 +251,24 @@ def test_top_max_raises_the_climbing_tops(kind):
         generate(kind, 0.5, 3, top_max_m=0.05)
 
 
+@pytest.mark.parametrize("kind", ("enclosure", "boxes_climb"))
+def test_top_min_frac_narrows_the_climbing_tops(kind):
+    def tops(s: Scene) -> np.ndarray:
+        if kind == "enclosure":
+            return np.asarray(s.meta["curve_heights_m"])
+        return s.boxes.aabb()[1][:, 2] - ground_under(s, s.boxes.center)
+
+    h_max = 0.1 + 0.5 * 0.8  # top_max_m 0.6 at difficulty 0.8
+    wide = np.concatenate([tops(scene(kind, 0.8, seed, top_max_m=0.6)) for seed in range(4)])
+    narrow = np.concatenate([tops(scene(kind, 0.8, seed, top_max_m=0.6, top_min_frac=0.9)) for seed in range(4)])
+    assert wide.min() < 0.85 * h_max and np.all(wide >= 0.6 * h_max - 1e-4)  # the default: 0.6-1 times the top
+    assert np.all(narrow >= 0.9 * h_max - 1e-4) and np.all(narrow <= h_max + 1e-4)
+    assert np.allclose(tops(scene(kind, 0.8, 3, top_max_m=0.6, top_min_frac=1.0)), h_max, atol=1e-4)
+    for bad in (0.0, 1.2):
+        with pytest.raises(ValueError, match="top_min_frac"):
+            generate(kind, 0.5, 3, top_min_frac=bad)
+
+
 @pytest.mark.parametrize("d", DIFFICULTIES)
 def test_boxes_crawl_clearance(d):
     s = scene("boxes_crawl", d)

@@ -266,6 +266,13 @@ def _polyline_distance(pts: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.sqrt(np.min(np.sum((q[:, None] - near) ** 2, -1), 1))
 
 
+def top_fraction(rng: np.random.Generator, top_min_frac: float) -> float:
+    """A climbing obstacle's top as a fraction of :func:`top_height`: uniform in [``top_min_frac``, 1]."""
+    if not 0.0 < top_min_frac <= 1.0:
+        raise ValueError(f"top_min_frac must lie in (0, 1] (the lowest top over the highest), got {top_min_frac!r}")
+    return float(rng.uniform(top_min_frac, 1.0))
+
+
 def top_height(difficulty: float, top_max_m: float) -> float:
     """The highest top of a climbing tile [m]: 0.1 m at difficulty 0 rising linearly to ``top_max_m`` at 1."""
     if not top_max_m > 0.1:
@@ -274,11 +281,12 @@ def top_height(difficulty: float, top_max_m: float) -> float:
 
 
 def enclosure(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0),
-              resolution: float = 0.1, top_max_m: float = 0.5) -> Scene:
+              resolution: float = 0.1, top_max_m: float = 0.5, top_min_frac: float = 0.6) -> Scene:
     """Nested closed curves (circles, ellipses, blobs, polygons) around the start, raised as walls in the height field.
 
-    Each wall has a random width 0.25-0.8 m and a height of 0.6-1 times :func:`top_height` (0.1 + 0.4 * difficulty
-    [m] with the default ``top_max_m``); the curves do not touch, so every ray from the start crosses each wall once.
+    Each wall has a random width 0.25-0.8 m and a height of ``top_min_frac``-1 times :func:`top_height` (0.1 + 0.4 *
+    difficulty [m] with the default ``top_max_m``); the curves do not touch, so every ray from the start crosses each
+    wall once.
     """
     d, g = check_difficulty(difficulty), _grid(size_m, resolution)
     rng = np.random.default_rng(seed)
@@ -299,7 +307,7 @@ def enclosure(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 
                 continue
             scale *= (limit - 0.5 * width) / r_max  # tiny tile: shrink the one curve to fit
             r_max = limit - 0.5 * width
-        h = h_max * rng.uniform(0.6, 1.0)
+        h = h_max * top_fraction(rng, top_min_frac)
         heights[_polyline_distance(scale * unit, q) <= 0.5 * width] = h
         done.append((shape, width, h, scale, r_max))
         inner = r_max + 0.5 * width + rng.uniform(0.4, 1.0)
@@ -381,10 +389,10 @@ def _ring(rng: np.random.Generator, make, inner_m: tuple[float, float], half_dep
 
 
 def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 8.0), resolution: float = 0.1,
-                max_tilt_rad: float = 0.08, top_max_m: float = 0.5) -> Scene:
+                max_tilt_rad: float = 0.08, top_max_m: float = 0.5, top_min_frac: float = 0.6) -> Scene:
     """Boxes resting on flat ground around the start, to climb: a closed square ring of boxes (every way out of
-    the start crosses one) and a few more scattered outside it, tops 0.6-1 times :func:`top_height` (0.1 + 0.4 *
-    difficulty [m] with the default ``top_max_m``) above the ground (at least 0.1 m), random yaw (the ring's
+    the start crosses one) and a few more scattered outside it, tops ``top_min_frac``-1 times :func:`top_height` (0.1
+    + 0.4 * difficulty [m] with the default ``top_max_m``) above the ground (at least 0.1 m), random yaw (the ring's
     jittered) and a slight tilt, sunk so no gap is left under them; boxes with both sides >= 1 m are STEP, the
     others BLOCK.
 
@@ -394,11 +402,11 @@ def boxes_climb(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0
     h_max = top_height(d, top_max_m)
 
     def propose(rng: np.random.Generator, xy: np.ndarray, k: int) -> Boxes:
-        top = max(0.1, h_max * rng.uniform(0.6, 1.0))
+        top = max(0.1, h_max * top_fraction(rng, top_min_frac))
         return _resting_box(rng, xy, rng.uniform(0.2, 0.8, 2), rng.uniform(0, np.pi), top, max_tilt_rad)
 
     def ring_box(rng: np.random.Generator, xy: np.ndarray, half: tuple[float, float], yaw: float, k: int) -> Boxes:
-        top = max(0.1, h_max * rng.uniform(0.6, 1.0))
+        top = max(0.1, h_max * top_fraction(rng, top_min_frac))
         tilt = min(max_tilt_rad, 0.25 * top / half[0])  # a long box's low end stays >= half its height up
         return _resting_box(rng, xy, half, yaw, top, tilt)
 
