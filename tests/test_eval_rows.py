@@ -28,7 +28,10 @@ def test_eval_rows_cli_reports_every_row(tmp_path):
         assert r["trials"] == 1 and r["passed"] == 0 and r["stopped"] == 1 and r["failures"] == {}
         assert 0.0 <= r["mean_reach_m"] < 0.2 and r["by_kind"] == {"gap": {"passed": 0, "trials": 1}}
     assert json.loads((out / "rows.json").read_text())["results"] == result["results"]
-    assert "| 1 | 1.00 | 0/1 | 1 | 0.0" in (out / "rows.md").read_text() and (out / "rows.png").stat().st_size > 0
+    widths = [r["obstacles_m"] for r in result["results"]]  # each row's gap tile: one width
+    assert widths[0][0] == widths[0][1] and widths[0][0] < widths[1][0] == widths[1][1] <= 0.6 + 1e-6
+    md = (out / "rows.md").read_text()
+    assert f"| 1 | 1.00 | {widths[1][0]:.2f}-{widths[1][1]:.2f} | 0/1 | 1 | 0.0" in md and (out / "rows.png").stat().st_size > 0
     assert f"newton {result['host']['packages']['newton']}," in (out / "rows.md").read_text()
     assert result["overrides"] == SMALL and f"config overrides: `{SMALL[0]}`" in (out / "rows.md").read_text()
 
@@ -79,3 +82,29 @@ def test_eval_rows_rejects_unknown_commands(tmp_path):
 
     with pytest.raises(ValueError, match="commands must be one of straight, train"):
         evaluate_rows(tmp_path / "nope.pt", commands="zigzag")
+
+
+def test_row_obstacle_range_spans_each_rows_walls_and_boxes():
+    from quadwarp.terrain.curriculum import curriculum_layout, row_obstacle_range
+
+    tiles = curriculum_layout(["enclosure", "boxes_climb", "flat"], rows=3, tile_size_m=4.0,
+                              tile_params={"boxes_climb": {"top_max_m": 0.6}}).meta["tiles"]
+    spans = row_obstacle_range(tiles)
+    for row, span in enumerate(spans):
+        metas = tiles["tile_meta"][row * tiles["cols"]:(row + 1) * tiles["cols"]]
+        tops = metas[0]["curve_heights_m"] + metas[1]["block_heights_m"]  # the flat tile adds none
+        assert span == [round(min(tops), 4), round(max(tops), 4)]
+    assert spans[0][1] <= 0.1 + 1e-4 < spans[2][1] <= 0.6 + 1e-4  # 0.1 m tops at difficulty 0, to 0.6 m at 1
+    assert row_obstacle_range(curriculum_layout(["flat"], rows=2, tile_size_m=4.0).meta["tiles"]) == [None, None]
+
+
+@pytest.mark.slow
+def test_eval_rows_train_commands_repeat_with_the_seed():
+    # sampled actions come from torch's global generator: the probe seeds it, so one seed gives one result
+    from quadwarp.eval.rows import evaluate_rows
+
+    over = [*SMALL, "env.terminations.episode_length_s=0.4"]
+    runs = [evaluate_rows(WALK, per_row=2, device="cpu", commands="train", overrides=over, config=LEAP, seed=s)
+            for s in (0, 0, 1)]
+    reach = [[r["mean_reach_m"] for r in run["results"]] for run in runs]
+    assert reach[0] == reach[1] and reach[0] != reach[2]

@@ -70,7 +70,7 @@ def register(sub) -> None:
                    help="straight: --speed straight ahead, deterministic actions (default); train: the env's own "
                         "commands and sampled actions for one episode, as training gives them, to see where the "
                         "curriculum moves each row (its up / stay / down column)")
-    r.add_argument("--seed", type=int, default=0, help="seed of the spawns and randomization")
+    r.add_argument("--seed", type=int, default=0, help="seed of the spawns, the randomization and the sampled actions")
     r.add_argument("--domain-rand", action="store_true", help="Table I randomization on (default: nominal robot)")
     r.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda:0 if present, else cpu)")
     r.add_argument("--out", default=None, metavar="DIR",

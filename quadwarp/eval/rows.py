@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from ..terrain.curriculum import row_obstacle_range
 from .host import host_info, host_text
 
 
@@ -89,6 +90,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     cause = [""] * n
     steps = max(1, int(round(time_s / env.step_dt)))
     t_build = time.perf_counter() - t0
+    torch.manual_seed(seed)  # the sampled actions (--commands train) draw from torch's global generator
     # train: sampled actions and the episode's end by any cause (a timeout too) ends the robot's trial
     with set_exploration_type(ExplorationType.RANDOM if train else ExplorationType.DETERMINISTIC):
         every = max(1, int(round(5.0 / env.step_dt)))  # a progress line on stderr every 5 simulated seconds
@@ -120,6 +122,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     reach_np = reach.cpu().numpy()
     term_np = np.array([bool(c) for c in cause])
     kind_of = np.array(tiles["kinds"])[env.terrain_col.cpu().numpy()]  # each robot's tile kind (its column's)
+    obstacles = row_obstacle_range(tiles)
     rows_out = []
     for r in range(rows):
         w = np.arange(r * per_row, (r + 1) * per_row)
@@ -129,7 +132,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
             failures[cause[i]] = failures.get(cause[i], 0) + 1
         by_kind = {str(k): {"passed": int(passed[kind_of[w] == k].sum()), "trials": int((kind_of[w] == k).sum())}
                    for k in dict.fromkeys(kind_of[w])}
-        rows_out.append({"row": r, "difficulty": round(float(tiles["difficulty"][r]), 4),
+        rows_out.append({"row": r, "difficulty": round(float(tiles["difficulty"][r]), 4), "obstacles_m": obstacles[r],
                          "passed": int(passed.sum()), "trials": per_row, "pass_rate": float(passed.mean()),
                          "stopped": int((~passed & ~term_np[w]).sum()),
                          "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures,
@@ -156,13 +159,15 @@ def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path
              f"curriculum = the row change at the episode's end (or now), seed {result['seed']}, "
              f"device {result['device']}", "",
              host_text(result.get("host")), "", *overrides_lines(result),
-             "| row | difficulty | passed | stopped | reach [m] | failures | passed by kind "
-             "| curriculum up / stay / down |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| row | difficulty | obstacles [m] | passed | stopped | reach [m] | failures | passed by kind "
+             "| curriculum up / stay / down |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in result["results"]:
         fails = failures_text(r["failures"])
         kinds = ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in r["by_kind"].items())
         c = r["curriculum"]
-        lines.append(f"| {r['row']} | {r['difficulty']:.2f} | {r['passed']}/{r['trials']} | {r['stopped']} | "
+        span = r.get("obstacles_m")  # none in reports written before 2026-12-24
+        span = f"{span[0]:.2f}-{span[1]:.2f}" if span else "-"
+        lines.append(f"| {r['row']} | {r['difficulty']:.2f} | {span} | {r['passed']}/{r['trials']} | {r['stopped']} | "
                      f"{r['mean_reach_m']:.2f} | {fails} | {kinds} | {c['up']} / {c['stay']} / {c['down']} |")
     paths["md"].write_text("\n".join(lines) + "\n")
 

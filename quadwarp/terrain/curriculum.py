@@ -132,3 +132,24 @@ def tile_index(scene: Scene, x, y) -> tuple:
     if row.ndim == 0:
         return int(row), int(col)
     return row, col
+
+
+OBSTACLE_MEASURE = {"gap": "gap_width_m", "enclosure": "curve_heights_m", "boxes_climb": "block_heights_m",
+                    "boxes_crawl": "clearances_m", "stairs_up": "step_height_m", "stairs_down": "step_height_m"}
+"""Per tile kind, the meta key of what its obstacles measure [m]: gap widths, wall and box tops, slab clearances,
+step heights (one value or one per obstacle)."""
+
+
+def row_obstacle_range(tiles: dict[str, Any]) -> list[list[float] | None]:
+    """Per curriculum row of ``tiles`` (a curriculum scene's ``meta["tiles"]``), the [lowest, highest] obstacle
+    measure (``OBSTACLE_MEASURE``) over its tiles [m]: what a robot on that row can meet (a climbing row of top 0.49
+    m draws each wall and box from 0.6-1 times that); None for a row whose kinds have no measure (flat, rough)."""
+    out = []
+    for row in range(int(tiles["rows"])):
+        values: list[float] = []
+        for col in range(int(tiles["cols"])):
+            meta = tiles["tile_meta"][row * int(tiles["cols"]) + col]
+            v = meta.get(OBSTACLE_MEASURE.get(meta.get("kind", ""), ""))
+            values += [float(x) for x in np.atleast_1d(v)] if v is not None else []
+        out.append([round(min(values), 4), round(max(values), 4)] if values else None)
+    return out
