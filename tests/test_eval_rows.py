@@ -31,7 +31,8 @@ def test_eval_rows_cli_reports_every_row(tmp_path):
     widths = [r["obstacles_m"] for r in result["results"]]  # each row's gap tile: one width
     assert widths[0][0] == widths[0][1] and widths[0][0] < widths[1][0] == widths[1][1] <= 0.6 + 1e-6
     md = (out / "rows.md").read_text()
-    assert f"| 1 | 1.00 | {widths[1][0]:.2f}-{widths[1][1]:.2f} | 0/1 | 1 | 0.0" in md and (out / "rows.png").stat().st_size > 0
+    assert f"| 1 | 1.00 | {widths[1][0]:.2f}-{widths[1][1]:.2f} | 0/1 | 1 | 0.0" in md
+    assert (out / "rows.png").stat().st_size > 0
     assert f"newton {result['host']['packages']['newton']}," in (out / "rows.md").read_text()
     assert result["overrides"] == SMALL and f"config overrides: `{SMALL[0]}`" in (out / "rows.md").read_text()
 
