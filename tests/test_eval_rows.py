@@ -33,8 +33,8 @@ def test_eval_rows_cli_reports_every_row(tmp_path):
     md = (out / "rows.md").read_text()
     assert f"| 1 | 1.00 | {widths[1][0]:.2f}-{widths[1][1]:.2f} | 0/1 | 1 | 0.0" in md
     assert (out / "rows.png").stat().st_size > 0
-    assert f"newton {result['host']['packages']['newton']}," in (out / "rows.md").read_text()
-    assert result["overrides"] == SMALL and f"config overrides: `{SMALL[0]}`" in (out / "rows.md").read_text()
+    assert f"newton {result['host']['packages']['newton']}," in md
+    assert result["overrides"] == SMALL and f"config overrides: `{SMALL[0]}`" in md
 
 
 def test_eval_rows_rejects_a_missing_checkpoint(tmp_path):
