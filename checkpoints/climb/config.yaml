@@ -96,10 +96,12 @@ env:
         ratio: 0.25
     penetration_depth:
       weight: 0.0
-      params: {}
+      params:
+        speed_floor: 0.001
     penetration_volume:
       weight: 0.0
-      params: {}
+      params:
+        speed_floor: 0.001
     termination:
       weight: 0.0
       params: {}
@@ -202,7 +204,7 @@ ppo:
   timeout_bootstrap: next
   log_interval: 10
   tensorboard: true
-  init_from: /root/runs_soft/20261223-163345/checkpoints/policy.pt
+  init_from: /work/main/checkpoints/climb/policy.pt
   init_curriculum: true
   cuda_graph: true
   fused_adam: true
