@@ -1,4 +1,4 @@
-"""experiments/gpu: bring_home.sh puts a segment's tar into its run folder under .gpu/resume (run in a scratch dir);
+"""experiments/gpu: bring_home.sh puts a segment's tars into its run folder under .gpu/resume (run in a scratch dir);
 aot_cache.py compiles a loaded Warp module for sm_90 (PTX and CUBIN) on the CPU and packs it."""
 
 from __future__ import annotations
@@ -37,6 +37,25 @@ def test_bring_home_without_a_run_name_says_so(tmp_path):
     res = subprocess.run(["bash", str(SCRIPT), str(_tar(tmp_path, None))], cwd=tmp_path, capture_output=True,
                          text=True)
     assert res.returncode == 1 and "no RUN file" in res.stderr and not (tmp_path / ".gpu").exists()
+
+
+def test_bring_home_puts_a_segments_snapshots_beside_its_run(tmp_path):
+    """climb_snapshots.tar (train_segment.sh: RUN and snapshots/policy_<it>.pt) lands in RUN/snapshots/, before or
+    after the run's own tar."""
+    snap = tmp_path / "snap" / "leap"
+    (snap / "snapshots").mkdir(parents=True)
+    (snap / "RUN").write_text("20261213-194300\n")
+    for it in (100, 200):
+        (snap / "snapshots" / f"policy_{it}.pt").write_text(str(it))
+    tar = tmp_path / "leap_snapshots.tar"
+    with tarfile.open(tar, "w") as t:
+        t.add(snap, arcname="leap")
+    res = subprocess.run(["bash", str(SCRIPT), str(tar), str(_tar(tmp_path, "20261213-194300"))], cwd=tmp_path,
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    run = tmp_path / ".gpu" / "resume" / "leap" / "20261213-194300"
+    assert (run / "snapshots" / "policy_200.pt").read_text() == "200" and (run / "checkpoints" / "policy.pt").is_file()
+    assert "policy_100.pt policy_200.pt" in res.stdout and "iteration 7" in res.stdout
 
 
 def test_aot_cache_compiles_a_loaded_module_for_sm90_and_packs_it(tmp_path):

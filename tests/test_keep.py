@@ -86,3 +86,17 @@ def test_keep_takes_the_curriculum_rows_from_the_runs_full_checkpoint(tmp_path):
     other = make_run(tmp_path / "other", [1])
     assert keep_run(other, tmp_path / "kept2")["curriculum_mean_row"] is None
     assert "curriculum" not in torch.load(tmp_path / "kept2" / "policy.pt", weights_only=True)
+
+
+def test_keep_a_snapshot_of_the_run(tmp_path):
+    """--policy keeps one of the run's snapshots (an earlier iteration) with the whole run's history."""
+    run = make_run(tmp_path / "run", [1, 2, 3, 4])
+    (run / "snapshots").mkdir()
+    torch.save({"iteration": 2, "total_env_steps": 200, "model": {"w": torch.zeros(2)}, "config": {},
+                "curriculum": {"terrain_level": torch.tensor([5, 6])}}, run / "snapshots" / "policy_2.pt")
+    out = keep_run(run, tmp_path / "kept", run / "snapshots" / "policy_2.pt")
+    kept = torch.load(tmp_path / "kept" / "policy.pt", weights_only=True)
+    assert kept["iteration"] == 2 and out["iteration"] == 2 and out["curriculum_mean_row"] == 5.5
+    assert [r["iteration"] for r in rows(tmp_path / "kept" / "metrics.csv")] == ["1", "2", "3", "4"]
+    assert main([str(run), str(tmp_path / "kept2"), "--policy", str(run / "snapshots" / "policy_9.pt")]) == 2
+    assert not (tmp_path / "kept2").exists()

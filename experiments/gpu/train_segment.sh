@@ -4,7 +4,9 @@
 # else --resume of the newest one; $1 = seconds from now by which training ends, building the env and compiling
 # kernels included (default 500: `quadwarp train --stop-at`), further arguments are config overrides.
 # Brings the run's metrics.csv, config.yaml, segments.jsonl, checkpoints/policy.pt and latest.pt home as
-# $OUT/$SKILL.tar (one file a skill: $OUT holds 8; `bring_home.sh` puts it into .gpu/resume). Side by side:
+# $OUT/$SKILL.tar (one file a skill: $OUT holds 8; `bring_home.sh` puts it into .gpu/resume), and the policies of
+# this segment's checkpoints every SNAPSHOT_EVERY iterations (default 100; 0: none) as $OUT/${SKILL}_snapshots.tar
+# (~2 MB each: a 9-minute segment's ~500 iterations make ~10 MB; one file from $OUT may hold 16 MiB). Side by side:
 #   for S in crawl climb leap; do SKILL=$S bash experiments/gpu/train_segment.sh 400 & done; wait
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
@@ -25,6 +27,7 @@ if [ -z "${INIT+set}" ] && [ "$SKILL" != walk ]; then
   INIT=$PWD/checkpoints/$SKILL/policy.pt; [ -f "$INIT" ] || INIT=$PWD/checkpoints/walk/policy.pt
 fi
 if [ -n "$RUN" ]; then RES="--resume $RUN"; else RES="${INIT:+ppo.init_from=$INIT}"; fi
+touch ~/seg_start_$SKILL  # the checkpoints newer than this are the segment's own (snapshots below)
 python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-4096}" --device cuda:0 \
   --stop-at $(( $(date +%s) + ${1:-500} )) $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG \
   "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tee ~/train_$SKILL.log | tail -40 |
@@ -38,3 +41,11 @@ mkdir -p ~/seg/$SKILL && cp "$RUN/metrics.csv" "$RUN/config.yaml" "$RUN/checkpoi
 cp "$RUN/segments.jsonl" ~/seg/$SKILL/ 2>/dev/null  # none if the segment ended before its first iteration
 basename "$RUN" > ~/seg/$SKILL/RUN  # the run folder's name, for experiments/gpu/bring_home.sh
 tar -C ~/seg -cf "$OUT/$SKILL.tar" $SKILL && echo "[$SKILL] run: $RUN"
+# policy_<it>.pt of the segment's model_<it>.pt: along one run the skill comes and goes, so each is evaluated at home
+if [ "${SNAPSHOT_EVERY:-100}" != 0 ]; then
+  rm -rf ~/snap/$SKILL && mkdir -p ~/snap/$SKILL && basename "$RUN" > ~/snap/$SKILL/RUN
+  find "$RUN/checkpoints" -name 'model_*.pt' -newer ~/seg_start_$SKILL -print0 |
+    xargs -0 -r python -m quadwarp.learn.snapshots --every "${SNAPSHOT_EVERY:-100}" --out ~/snap/$SKILL/snapshots |
+    sed "s/^/[$SKILL] snapshots: /"
+  [ -n "$(ls ~/snap/$SKILL/snapshots 2>/dev/null)" ] && tar -C ~/snap -cf "$OUT/${SKILL}_snapshots.tar" $SKILL
+fi

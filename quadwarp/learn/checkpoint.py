@@ -14,6 +14,18 @@ POLICY_KEYS = ("iteration", "total_env_steps", "model", "config")
 Beside them, where the env has a curriculum, ``"curriculum"`` (:func:`saved_curriculum`)."""
 
 
+def policy_of(state: dict, curriculum: dict | None = None) -> dict:
+    """The ``policy.pt`` part of a full checkpoint's ``state`` (:data:`POLICY_KEYS`), with ``curriculum`` beside it
+    when given."""
+    missing = [k for k in POLICY_KEYS if k not in state]
+    if missing:
+        raise ValueError(f"not a checkpoint of the trainer (no {' / '.join(missing)})")
+    policy = {k: state[k] for k in POLICY_KEYS}
+    if curriculum is not None:
+        policy["curriculum"] = curriculum
+    return policy
+
+
 def seed_everything(seed: int) -> None:
     """Seed Python's, NumPy's and torch's generators."""
     random.seed(seed)

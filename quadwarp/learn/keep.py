@@ -71,16 +71,20 @@ def _policy_file(run: Path) -> Path:
     raise FileNotFoundError(f"{run}: no checkpoints/policy.pt (is it a run folder?)")
 
 
-def keep_run(run: str | Path, dest: str | Path) -> dict:
-    """Copy ``run``'s policy and config into ``dest`` and merge its metrics and segments into ``dest``'s; every file
-    is replaced atomically. Returns what ``dest`` holds now."""
+def keep_run(run: str | Path, dest: str | Path, policy: str | Path | None = None) -> dict:
+    """Copy ``run``'s policy (or ``policy``: one of its snapshots, :mod:`.snapshots`) and config into ``dest`` and
+    merge its metrics and segments into ``dest``'s; every file is replaced atomically. Returns what ``dest`` holds
+    now. A snapshot's run goes on past it: its later rows stay in the history until a run started from the kept
+    policy rewrites those iterations (:func:`merge_metrics`)."""
     run, dest = Path(run), Path(dest)
-    src = _policy_file(run)
+    src = _policy_file(run) if policy is None else Path(policy)
+    if not src.is_file():
+        raise FileNotFoundError(f"--policy: no file at {src}")
     ckpt = torch.load(src, map_location="cpu", weights_only=True)
     missing = [k for k in POLICY_KEYS if k not in ckpt]
     if missing:
         raise ValueError(f"{src}: not a policy checkpoint (no {' / '.join(missing)})")
-    policy = src.read_bytes()
+    data = src.read_bytes()
     latest = src.parent / "latest.pt"
     if ckpt.get("curriculum") is None and latest.is_file():
         # policy.pt of a trainer from before it kept the curriculum rows: they are in the run's full checkpoint
@@ -89,11 +93,11 @@ def keep_run(run: str | Path, dest: str | Path) -> dict:
             ckpt["curriculum"] = curriculum
             buf = io.BytesIO()
             torch.save(ckpt, buf)
-            policy = buf.getvalue()
+            data = buf.getvalue()
     dest.mkdir(parents=True, exist_ok=True)
     metrics = merge_metrics(dest / "metrics.csv", run / "metrics.csv")
     segments = merge_segments(dest / SEGMENTS, run / SEGMENTS)
-    write_bytes_atomic(dest / "policy.pt", policy)
+    write_bytes_atomic(dest / "policy.pt", data)
     if (run / "config.yaml").is_file():
         write_bytes_atomic(dest / "config.yaml", (run / "config.yaml").read_bytes())
     write_bytes_atomic(dest / "metrics.csv", metrics)
@@ -108,9 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m quadwarp.learn.keep", description=__doc__.splitlines()[0])
     p.add_argument("run", help="run folder (checkpoints/policy.pt, metrics.csv, segments.jsonl, config.yaml)")
     p.add_argument("dest", help="kept folder, e.g. checkpoints/leap")
+    p.add_argument("--policy", help="keep this snapshot of the run (RUN/snapshots/policy_<it>.pt) instead of its "
+                                    "checkpoints/policy.pt")
     args = p.parse_args(argv)
     try:
-        print(json.dumps(keep_run(args.run, args.dest)))
+        print(json.dumps(keep_run(args.run, args.dest, args.policy)))
     except (FileNotFoundError, ValueError) as err:
         print(f"keep: {err}", file=sys.stderr)
         return 2

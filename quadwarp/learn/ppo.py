@@ -26,7 +26,7 @@ from torchrl.objectives.value import GAE
 
 from ..config import from_dict, save_config, to_dict
 from ..fileio import atomic_torch_save
-from .checkpoint import (POLICY_KEYS, curriculum_state, env_state, mean_row, rng_state, saved_curriculum,
+from .checkpoint import (curriculum_state, env_state, mean_row, policy_of, rng_state, saved_curriculum,
                          seed_everything, set_rng_state)
 from .distributed import all_reduce_grads, distributed_info, resolve_device
 from .metrics import MetricsLog, flatten_scalars, format_row
@@ -485,11 +485,7 @@ class PPOTrainer:
         if path.parent == self.run_dir / "checkpoints":
             atomic_torch_save(state, path.parent / "latest.pt")
             # the networks alone (no optimizer, RNG or env state): small enough to ship and to play
-            policy = {k: state[k] for k in POLICY_KEYS}
-            curriculum = curriculum_state(self.env)
-            if curriculum is not None:
-                policy["curriculum"] = curriculum
-            atomic_torch_save(policy, path.parent / "policy.pt")
+            atomic_torch_save(policy_of(state, curriculum_state(self.env)), path.parent / "policy.pt")
         return path
 
     def init_from(self, path: str | os.PathLike) -> None:

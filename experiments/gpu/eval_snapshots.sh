@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# On this machine (repo root), after bring_home.sh: evaluate every policy of a run that came home (its snapshots,
+# RUN/snapshots/policy_<it>.pt, and its newest, checkpoints/policy.pt), JOBS (2) at a time with one torch thread
+# each, all on the same lanes, and print the successes per iteration and parameter as a Markdown table (also
+# RUN/snapshots/eval.md). A policy already evaluated with the same arguments is not run again.
+#   PYTHON=.venv/bin/python bash experiments/gpu/eval_snapshots.sh .gpu/resume/climb/RUN [eval skills arguments]
+# The arguments after RUN go to `quadwarp eval skills` (default: --skill climb --params 0.30 0.35 0.40 0.45); keep
+# the best with `python -m quadwarp.learn.keep RUN checkpoints/SKILL --policy RUN/snapshots/policy_<it>.pt`.
+set -eu
+RUN=${1:?usage: eval_snapshots.sh RUN_FOLDER [eval skills arguments]}
+shift
+[ -d "$RUN/snapshots" ] || { echo "eval_snapshots: no $RUN/snapshots (bring_home.sh puts them there)" >&2; exit 1; }
+[ $# -gt 0 ] || set -- --skill climb --params 0.30 0.35 0.40 0.45
+PY=${PYTHON:-python}
+ARGS="--trials ${TRIALS:-100} $*"
+one() {  # FILE NAME [eval skills arguments]
+  local F=$1 E=$RUN/snapshots/eval_$2; shift 2
+  if OMP_NUM_THREADS=1 "$PY" -m quadwarp eval skills "$F" --trials "${TRIALS:-100}" --device cpu --out "$E" "$@" \
+    > "$E.log" 2>&1; then echo "$ARGS" > "$E/args"; echo "eval_snapshots: $F done"
+  else echo "eval_snapshots: $F failed, see $E.log" >&2; fi
+}
+SEEN=
+for F in "$RUN"/snapshots/policy_*.pt "$RUN"/checkpoints/policy.pt; do
+  [ -f "$F" ] || continue
+  IT=$("$PY" -c 'import sys, torch; print(torch.load(sys.argv[1], "cpu", weights_only=True)["iteration"])' "$F")
+  case " $SEEN " in *" $IT "*) continue ;; esac  # policy.pt at a snapshot's iteration is that snapshot
+  SEEN="$SEEN $IT"
+  [ "$(cat "$RUN/snapshots/eval_$IT/args" 2>/dev/null)" = "$ARGS" ] && continue
+  one "$F" "$IT" "$@" &
+  while [ "$(jobs -rp | wc -l)" -ge "${JOBS:-2}" ]; do wait -n; done
+done
+wait
+"$PY" - "$RUN/snapshots" "$ARGS" <<'EOF'
+import json, sys
+from pathlib import Path
+
+folder, args = Path(sys.argv[1]), sys.argv[2]
+rows = []
+for f in folder.glob("eval_*/skills.json"):
+    if (f.parent / "args").is_file() and (f.parent / "args").read_text().strip() == args:
+        for skill, res in json.loads(f.read_text())["skills"].items():
+            rows.append((int(f.parent.name[5:]), skill, {r["param"]: (r["successes"], r["trials"])
+                                                           for r in res["results"]}))
+if not rows:
+    sys.exit("eval_snapshots: no evaluation finished")
+params = sorted({p for r in rows for p in r[2]})
+lines = [f"eval skills {args}", "", "| iteration | skill | " + " | ".join(f"{p:.2f}" for p in params) + " |",
+         "|" + " --- |" * (2 + len(params))]
+lines += [f"| {it} | {skill} | " + " | ".join("%d/%d" % s[p] if p in s else "-" for p in params) + " |"
+          for it, skill, s in sorted(rows)]
+text = "\n".join(lines) + "\n"
+(folder / "eval.md").write_text(text)
+print(text, end="")
+EOF
