@@ -6,8 +6,9 @@
 # Brings the run's metrics.csv, config.yaml, segments.jsonl, checkpoints/policy.pt and latest.pt home as
 # $OUT/$SKILL.tar (one file a skill: $OUT holds 8; `bring_home.sh` puts it into .gpu/resume), and the policies of
 # this segment's checkpoints every SNAPSHOT_EVERY iterations (default 100; 0: none) as $OUT/${SKILL}_snapshots.tar
-# (~2 MB each: a 9-minute segment's ~500 iterations make ~10 MB; one file from $OUT may hold 16 MiB). Side by side:
-#   for S in crawl climb leap; do SKILL=$S bash experiments/gpu/train_segment.sh 400 & done; wait
+# (~2.2 MB each: a 9-minute segment's ~500 iterations make ~11 MB; one file from $OUT may hold 16 MiB, all of them
+# 64 MiB in 8 files). Side by side, where three skills' tars, snapshots and logs would pass that, snapshots off:
+#   for S in crawl climb leap; do SNAPSHOT_EVERY=0 SKILL=$S bash experiments/gpu/train_segment.sh 400 & done; wait
 set -u
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 SKILL=${SKILL:-walk}
