@@ -48,5 +48,5 @@ if [ "${SNAPSHOT_EVERY:-100}" != 0 ]; then
   find "$RUN/checkpoints" -name 'model_*.pt' -newer ~/seg_start_$SKILL -print0 |
     xargs -0 -r python -m quadwarp.learn.snapshots --every "${SNAPSHOT_EVERY:-100}" --out ~/snap/$SKILL/snapshots |
     sed "s/^/[$SKILL] snapshots: /"
-  [ -n "$(ls ~/snap/$SKILL/snapshots 2>/dev/null)" ] && tar -C ~/snap -cf "$OUT/${SKILL}_snapshots.tar" $SKILL
+  if [ -n "$(ls ~/snap/$SKILL/snapshots 2>/dev/null)" ]; then tar -C ~/snap -cf "$OUT/${SKILL}_snapshots.tar" $SKILL; fi
 fi
