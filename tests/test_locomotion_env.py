@@ -478,3 +478,36 @@ def test_curriculum_demotes_by_the_commanded_path_or_the_commanded_displacement(
     env._update_curriculum(done)
     assert env.terrain_level.tolist() == [1, 1]  # told to come back where it started, and it did: it stays
     assert env.curriculum_commanded().tolist() == [0.0, 0.0]
+
+
+def test_hard_fraction_worlds_start_every_episode_on_the_last_rows():
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.train import resolve
+
+    over = ["env.num_envs=8", "env.terrain.rows=5", "env.terrain.cols_per_kind=1", "env.terrain.kinds=[flat,rough]",
+            "env.curriculum.spawn_jitter_m=0.0", "env.curriculum.max_init_level=0"]
+    with pytest.raises(ValueError, match="hard_fraction"):
+        resolve(WALK, over + ["env.curriculum.hard_fraction=1.0"], device="cpu")
+    with pytest.raises(ValueError, match="hard_rows is 6, the terrain has only 5 rows"):
+        LocomotionEnv(resolve(WALK, over + ["env.curriculum.hard_fraction=0.5", "env.curriculum.hard_rows=6"],
+                              device="cpu").env)
+    env = LocomotionEnv(resolve(WALK, over + ["env.curriculum.hard_fraction=0.5", "env.curriculum.hard_rows=2"],
+                                device="cpu").env)
+    hard = env._hard.clone()
+    assert int(hard.sum()) == 4
+    assert set(env.terrain_level[hard].tolist()) <= {3, 4} and env.terrain_level[~hard].tolist() == [0] * 4
+    assert env.extras["terrain_level"] == 0.0  # the mean row of the curriculum's worlds alone
+    env.reset()
+    done = torch.ones(8, dtype=torch.bool)
+    seen = set()
+    for _ in range(20):
+        env.terrain_level.masked_fill_(~hard, 2)
+        env.spawn_xy.copy_(env.base_pos_w[:, :2])  # stood still: every curriculum world goes down a row
+        env.commanded_distance.fill_(10.0)
+        env.commanded_disp.copy_(torch.tensor([[10.0, 0.0]]).expand(8, 2))
+        env._update_curriculum(done)
+        assert env.terrain_level[~hard].tolist() == [1] * 4
+        seen |= set(env.terrain_level[hard].tolist())
+    assert seen == {3, 4}  # a fresh draw of the last two rows for each episode, however it went
+    env.load_curriculum_state({"terrain_level": torch.zeros(8, dtype=torch.long), "rows": 5})
+    assert set(env.terrain_level[hard].tolist()) <= {3, 4} and env.terrain_level[~hard].tolist() == [0] * 4

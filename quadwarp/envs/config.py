@@ -189,11 +189,22 @@ class CurriculumConfig:
     heading, a backward speed) does not demote a robot that followed it (``quadwarp eval rows --commands train``:
     the climb policy of 2026-12-22f went down from 5 of 16 robots on row 0 with ``path``)."""
 
+    hard_fraction: float = 0.0
+    """Share of the worlds (drawn once, with the env's generator) that leave the curriculum: each of their episodes
+    starts on a random one of the last ``hard_rows`` rows, whatever the last one did, so that some robots keep
+    practising the heights the level has not reached (0: none; the mean row ``terrain_level`` leaves them out)."""
+    hard_rows: int = 3
+    """How many of the last rows the ``hard_fraction`` worlds start on."""
+
     def __post_init__(self):
         from ..terrain.curriculum import DEMOTE_BY
 
         if self.demote_by not in DEMOTE_BY:
             raise ValueError(f"env.curriculum.demote_by must be one of {', '.join(DEMOTE_BY)}, got {self.demote_by!r}")
+        if not 0.0 <= self.hard_fraction < 1.0:
+            raise ValueError(f"env.curriculum.hard_fraction must lie in [0, 1), got {self.hard_fraction!r}")
+        if self.hard_rows < 1:
+            raise ValueError(f"env.curriculum.hard_rows must be at least 1, got {self.hard_rows!r}")
 
 
 @dataclass

@@ -242,6 +242,8 @@ class LocomotionEnv(EnvBase):
             self.terrain_col = torch.arange(n, device=dev) % tiles["cols"]
             hi_row = min(cfg.curriculum.max_init_level, tiles["rows"] - 1) + 1
             self.terrain_level = torch.randint(0, hi_row, (n,), device=dev, generator=self.rng)
+            self._hard = self._hard_worlds(n, tiles["rows"])
+            self._hard_level()
             self._tile_origins = torch.as_tensor(scene.spawns, **f32).view(tiles["rows"], tiles["cols"], 3)
             # per tile: the jitter that keeps a robot's spawn off the tile's pits, boxes and walls
             self._tile_jitter = torch.as_tensor(spawn_jitter(tiles["tile_meta"], cfg.curriculum.spawn_jitter_m),
@@ -249,6 +251,7 @@ class LocomotionEnv(EnvBase):
         else:
             self.terrain_col = torch.zeros(n, dtype=torch.long, device=dev)
             self.terrain_level = torch.zeros(n, dtype=torch.long, device=dev)
+            self._hard = None
             pts = scene.spawns if len(scene.spawns) else np.array([[*_centre(hf), 0.0]], np.float32)
             self._tile_origins = torch.as_tensor(pts, **f32).view(1, -1, 3)
             self._tile_jitter = torch.full(self._tile_origins.shape[:2], cfg.curriculum.spawn_jitter_m, **f32)
@@ -300,8 +303,9 @@ class LocomotionEnv(EnvBase):
     @property
     def extras(self) -> dict:
         """``episode`` {"rew_<term>": mean sum per second of the episodes ended at the last reset that ended any},
-        ``terrain_level`` (mean curriculum row), ``nan_resets`` (worlds reset for non-finite state so far)."""
-        vals = torch.cat([self._last_episode_stats, self.terrain_level.float().mean().reshape(1),
+        ``terrain_level`` (mean curriculum row, ``curriculum.hard_fraction`` worlds left out), ``nan_resets`` (worlds
+        reset for non-finite state so far)."""
+        vals = torch.cat([self._last_episode_stats, self._curriculum_mean_row().reshape(1),
                           self._nan_count.float().reshape(1)]).tolist()  # one host sync
         episode = {} if vals[0] == 0 else {f"rew_{name}": v / self.cfg.terminations.episode_length_s
                                             for name, v in zip(self.episode_sums, vals[1:-2])}
@@ -334,6 +338,33 @@ class LocomotionEnv(EnvBase):
         """Whether the worlds move between terrain rows (a tiled terrain with ``curriculum.enabled``)."""
         return bool(self.tiles) and self.cfg.curriculum.enabled
 
+    def _hard_worlds(self, n: int, rows: int) -> torch.Tensor | None:
+        """(N,) bool: the worlds that ``curriculum.hard_fraction`` takes off the curriculum, or None for none."""
+        cur = self.cfg.curriculum
+        if cur.hard_fraction <= 0.0:
+            return None
+        if cur.hard_rows > rows:
+            raise ValueError(f"env.curriculum.hard_rows is {cur.hard_rows}, the terrain has only {rows} rows")
+        hard = torch.zeros(n, dtype=torch.bool, device=self.device)
+        hard[torch.randperm(n, device=self.device, generator=self.rng)[:round(cur.hard_fraction * n)]] = True
+        return hard
+
+    def _hard_level(self) -> None:
+        """Put every ``hard_fraction`` world on a random one of the last ``hard_rows`` rows."""
+        if self._hard is None:
+            return
+        rows, k = self.tiles["rows"], self.cfg.curriculum.hard_rows
+        row = torch.randint(rows - k, rows, self.terrain_level.shape, device=self.device, generator=self.rng)
+        self.terrain_level.copy_(torch.where(self._hard, row, self.terrain_level))
+
+    def _curriculum_mean_row(self) -> torch.Tensor:
+        """The mean row of the worlds on the curriculum (the ``hard_fraction`` ones left out; no host sync)."""
+        level = self.terrain_level.float()
+        if getattr(self, "_hard", None) is None:
+            return level.mean()
+        keep = (~self._hard).float()
+        return (level * keep).sum() / keep.sum().clamp(min=1.0)
+
     def curriculum_state(self) -> dict | None:
         """The curriculum rows alone (``policy.pt`` keeps them, so that a new run started from it with
         ``ppo.init_from`` goes on where this one was), or None on a terrain without a curriculum."""
@@ -357,6 +388,7 @@ class LocomotionEnv(EnvBase):
         if level.numel() == 0 or int(level.min()) < 0 or int(level.max()) >= rows:
             raise ValueError(f"curriculum state: rows must lie in [0, {rows - 1}]")
         self.terrain_level.copy_(level[torch.arange(self.num_envs) % level.numel()].to(self.device))
+        self._hard_level()
         self.episode_length.zero_()  # the reset that follows moves no world on the curriculum
 
     @property
@@ -592,6 +624,10 @@ class LocomotionEnv(EnvBase):
         rows = self.tiles["rows"]
         wrap = torch.randint(0, rows, level.shape, device=self.device, generator=self.rng)
         level = torch.where(level >= rows, wrap, level.clamp(min=0))
+        if self._hard is not None:  # off the curriculum: a fresh draw of the last rows for every episode
+            k = self.cfg.curriculum.hard_rows
+            hard_row = torch.randint(rows - k, rows, level.shape, device=self.device, generator=self.rng)
+            level = torch.where(self._hard, hard_row, level)
         self.terrain_level.copy_(torch.where(done, level, self.terrain_level))
 
     def _reset_worlds(self, mask: torch.Tensor) -> None:
