@@ -1,8 +1,8 @@
 # Climb onto and across high blocks (paper III-C climbing specialist): enclosure and boxes_climb tiles whose
-# curriculum rows raise the upper surface, top height 0.1 + 0.5 * difficulty (0.6-1 times that; last row 0.6 m;
-# Table III 0.45 m); both tiles close the start in (a wall, a ring of boxes). No base-height target and softer
-# vertical-velocity / tilt penalties (climbing needs both); forward-biased commands with some backward ones
-# (Climb-Back).
+# curriculum rows raise the upper surface, top height 0.1 + 0.45 * difficulty (0.85-1 times that; last row 0.55 m;
+# Table III 0.45 m), a quarter of the worlds always on the last three rows; both tiles close the start in (a wall, a
+# ring of boxes). No base-height target and softer vertical-velocity / tilt penalties (climbing needs both);
+# forward-biased commands with some backward ones (Climb-Back).
 # Train: quadwarp train configs/locomotion/climb.yaml [KEY=VALUE ...]; evaluate: quadwarp eval skills RUN_DIR --skill climb
 env:
   num_envs: 4096
@@ -83,11 +83,13 @@ env:
 
   terrain:
     kinds: [enclosure, boxes_climb]
-    tile_params:             # wall / box tops 0.6-1 times 0.1 + 0.5 * difficulty (last row 0.36-0.6 m); the default
-                             # 0.5 m to 2026-12-22e, when only rows 8-9 had 0.45 m tops (376 of 4096 worlds trained
-                             # there) and the kept policy climbed 0/100 at 0.45 m
-      enclosure: {top_max_m: 0.6}
-      boxes_climb: {top_max_m: 0.6}
+    tile_params:             # wall / box tops 0.85-1 times 0.1 + 0.45 * difficulty: rows 7-9 (the hard_fraction
+                             # worlds') span 0.38-0.55 m, around Table III's 0.45 m. To 2026-12-24 (the kept 8243)
+                             # 0.6-1 times 0.1 + 0.5 * difficulty (top_max_m 0.6, top_min_frac 0.6; last row
+                             # 0.36-0.6 m): a ring's lowest box let a robot pass rows 7-9 at ~0.3 m, so only ~190 of
+                             # 4096 worlds met 0.45 m; the default top_max_m 0.5 to 2026-12-22e
+      enclosure: {top_max_m: 0.55, top_min_frac: 0.85}
+      boxes_climb: {top_max_m: 0.55, top_min_frac: 0.85}
     rows: 10
     cols_per_kind: 10
     tile_size_m: 8.0
@@ -98,6 +100,10 @@ env:
   curriculum:
     enabled: true
     max_init_level: 4
+    hard_fraction: 0.25      # 1024 worlds start every episode on rows 7-9 (0.38-0.55 m), whatever they did: 8243
+                             # levelled near rows 5-6 and passed 1, 2 and 0 of 16 there (eval rows --commands train
+                             # on these tiles, 2026-12-24d); 0 (off) to 8243, untried in training as of 2026-12-24d
+    hard_rows: 3
     spawn_jitter_m: 1.0
     demote_by: net           # "path" to 2026-12-22f (untried for training): with path, one training episode of
                              # the kept policy (eval rows --commands train, 16 robots a row) sent 5, 2, 5, 5 and 3

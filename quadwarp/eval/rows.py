@@ -66,7 +66,8 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
     cfg_path = Path(config) if config is not None else cfg_path
-    cfg = eval_config(cfg_path, None, device, seed, domain_rand, ["env.curriculum.enabled=true", *(overrides or [])],
+    base = ["env.curriculum.enabled=true", "env.curriculum.hard_fraction=0.0"]  # every world on the row it is put on
+    cfg = eval_config(cfg_path, None, device, seed, domain_rand, [*base, *(overrides or [])],
                       always_terminating=(), long_episodes=not train, hard_dynamics=False)
     if not cfg.env.terrain.kinds:
         raise ValueError("eval rows needs a curriculum terrain (env.terrain.kinds is empty)")
