@@ -360,7 +360,7 @@ class LocomotionEnv(EnvBase):
     def _curriculum_mean_row(self) -> torch.Tensor:
         """The mean row of the worlds on the curriculum (the ``hard_fraction`` ones left out; no host sync)."""
         level = self.terrain_level.float()
-        if getattr(self, "_hard", None) is None:
+        if self._hard is None:
             return level.mean()
         keep = (~self._hard).float()
         return (level * keep).sum() / keep.sum().clamp(min=1.0)
