@@ -349,13 +349,17 @@ class LocomotionEnv(EnvBase):
         hard[torch.randperm(n, device=self.device, generator=self.rng)[:round(cur.hard_fraction * n)]] = True
         return hard
 
+    def _with_hard_rows(self, level: torch.Tensor) -> torch.Tensor:
+        """``level`` (N,) with every ``hard_fraction`` world on a fresh draw of the last ``hard_rows`` rows."""
+        if self._hard is None:
+            return level
+        rows, k = self.tiles["rows"], self.cfg.curriculum.hard_rows
+        row = torch.randint(rows - k, rows, level.shape, device=self.device, generator=self.rng)
+        return torch.where(self._hard, row, level)
+
     def _hard_level(self) -> None:
         """Put every ``hard_fraction`` world on a random one of the last ``hard_rows`` rows."""
-        if self._hard is None:
-            return
-        rows, k = self.tiles["rows"], self.cfg.curriculum.hard_rows
-        row = torch.randint(rows - k, rows, self.terrain_level.shape, device=self.device, generator=self.rng)
-        self.terrain_level.copy_(torch.where(self._hard, row, self.terrain_level))
+        self.terrain_level.copy_(self._with_hard_rows(self.terrain_level))
 
     def _curriculum_mean_row(self) -> torch.Tensor:
         """The mean row of the worlds on the curriculum (the ``hard_fraction`` ones left out; no host sync)."""
@@ -624,10 +628,7 @@ class LocomotionEnv(EnvBase):
         rows = self.tiles["rows"]
         wrap = torch.randint(0, rows, level.shape, device=self.device, generator=self.rng)
         level = torch.where(level >= rows, wrap, level.clamp(min=0))
-        if self._hard is not None:  # off the curriculum: a fresh draw of the last rows for every episode
-            k = self.cfg.curriculum.hard_rows
-            hard_row = torch.randint(rows - k, rows, level.shape, device=self.device, generator=self.rng)
-            level = torch.where(self._hard, hard_row, level)
+        level = self._with_hard_rows(level)  # off the curriculum: a fresh draw of the last rows for every episode
         self.terrain_level.copy_(torch.where(done, level, self.terrain_level))
 
     def _reset_worlds(self, mask: torch.Tensor) -> None:
