@@ -24,7 +24,7 @@ env:
   commands:
     resampling_time_s: 10.0
     lin_vel_x:
-    - -0.6
+    - -0.75
     - 1.0
     lin_vel_y:
     - -0.3
@@ -151,14 +151,18 @@ env:
     seed: 0
     tile_params:
       enclosure:
-        top_max_m: 0.6
+        top_max_m: 0.55
+        top_min_frac: 0.85
       boxes_climb:
-        top_max_m: 0.6
+        top_max_m: 0.55
+        top_min_frac: 0.85
   curriculum:
     enabled: true
     max_init_level: 4
     spawn_jitter_m: 1.0
     demote_by: net
+    hard_fraction: 0.25
+    hard_rows: 3
   map:
     size:
     - 2.0

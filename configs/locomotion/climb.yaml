@@ -29,7 +29,8 @@ env:
 
   commands:
     resampling_time_s: 10.0
-    lin_vel_x: [-0.6, 1.0]    # forward-biased; backward for Climb-Back
+    lin_vel_x: [-0.75, 1.0]   # forward-biased; backward for Climb-Back, whose eval commands -0.675 m/s (-0.75 x
+                             # 0.9); [-0.6, 1.0] to 8243 (7/100 at 0.25 m; 2026-12-24e)
     lin_vel_y: [-0.3, 0.3]
     ang_vel_z: [-1.0, 1.0]
     heading: [-3.141592653589793, 3.141592653589793]
