@@ -2,7 +2,8 @@
 # On this machine (repo root), after bring_home.sh: evaluate every policy of a run that came home (its snapshots,
 # RUN/snapshots/policy_<it>.pt, and its newest, checkpoints/policy.pt), JOBS (2) at a time with one torch thread
 # each, all on the same lanes, and print the successes per iteration and parameter as a Markdown table (also
-# RUN/snapshots/eval.md). A policy already evaluated with the same arguments is not run again.
+# RUN/snapshots/eval.md, and the success rates against the iteration as RUN/snapshots/eval.png:
+# quadwarp.eval.snapshots). A policy already evaluated with the same arguments is not run again.
 #   PYTHON=.venv/bin/python bash experiments/gpu/eval_snapshots.sh .gpu/resume/climb/RUN [eval skills arguments]
 # The arguments after RUN go to `quadwarp eval skills` (default: --skill climb --params 0.30 0.35 0.40 0.45); keep
 # the best with `python -m quadwarp.learn.keep RUN checkpoints/SKILL --policy RUN/snapshots/policy_<it>.pt`.
@@ -30,25 +31,4 @@ for F in "$RUN"/snapshots/policy_*.pt "$RUN"/checkpoints/policy.pt; do
   while [ "$(jobs -rp | wc -l)" -ge "${JOBS:-2}" ]; do wait -n; done
 done
 wait
-"$PY" - "$RUN/snapshots" "$ARGS" <<'EOF'
-import json, sys
-from pathlib import Path
-
-folder, args = Path(sys.argv[1]), sys.argv[2]
-rows = []
-for f in folder.glob("eval_*/skills.json"):
-    if (f.parent / "args").is_file() and (f.parent / "args").read_text().strip() == args:
-        for skill, res in json.loads(f.read_text())["skills"].items():
-            rows.append((int(f.parent.name[5:]), skill, {r["param"]: (r["successes"], r["trials"])
-                                                           for r in res["results"]}))
-if not rows:
-    sys.exit("eval_snapshots: no evaluation finished")
-params = sorted({p for r in rows for p in r[2]})
-lines = [f"eval skills {args}", "", "| iteration | skill | " + " | ".join(f"{p:.2f}" for p in params) + " |",
-         "|" + " --- |" * (2 + len(params))]
-lines += [f"| {it} | {skill} | " + " | ".join("%d/%d" % s[p] if p in s else "-" for p in params) + " |"
-          for it, skill, s in sorted(rows)]
-text = "\n".join(lines) + "\n"
-(folder / "eval.md").write_text(text)
-print(text, end="")
-EOF
+"$PY" -m quadwarp.eval.snapshots "$RUN/snapshots" "$ARGS"  # eval.md and eval.png

@@ -298,10 +298,12 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                     seed: int = 0, speed: float = 0.9, time_limit_s: float = 10.0,
                     params: dict[str, list[float]] | None = None, domain_rand: bool = True,
                     overrides: list[str] | None = None, record: str | Path | None = None,
-                    contacts_fail: bool = True) -> dict[str, Any]:
+                    contacts_fail: bool = True,
+                    on_step: Callable[[Any, ScriptedCommands], None] | None = None) -> dict[str, Any]:
     """Run ``trials`` worlds per (skill, parameter) at once in one env; returns the results as JSON-ready dict.
     ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it; ``contacts_fail=False`` is
-    :func:`eval_config`'s diagnosis (no contact ends a trial).
+    :func:`eval_config`'s diagnosis (no contact ends a trial); ``on_step(env, script)``, for diagnoses, sees each
+    policy step's state after the script's update (``experiments/diverged_trials.py``).
 
     The env is the run's (its config.yaml, else the defaults) on the :func:`skill_scene` of the selected lanes, with
     fixed spawns ``SPAWN_GAP_M`` before each obstacle (seeded y jitter +-0.1 m, yaw +-0.05 rad), commands set from
@@ -347,6 +349,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             script.update(env.base_pos_w, out["terminated"].reshape(-1), out["truncated"].reshape(-1),
                           env.termination_causes, env.diverged,
                           trial_state(env.base_pos_w, env.base_height, env.projected_gravity, env.feet_pos_w))
+            if on_step is not None:
+                on_step(env, script)
             if recorder is not None:
                 recorder.step(out["reward"], out["terminated"].reshape(-1), out["truncated"].reshape(-1))
             if bool(script.done.all()):

@@ -1,0 +1,216 @@
+"""What the trials of ``quadwarp eval skills`` that end "diverged" (runaway or non-finite physics) went through: the
+same lanes, draws and policy as the evaluation, with MuJoCo Warp's per-world overflow flags (``Data.overflow``:
+constraint rows past ``njmax``, contacts past ``nconmax``, a height-field pair past its 50 prisms, CCD) cleared and
+read at every policy step, beside each world's constraint rows, base speed and fastest joint.
+
+    python experiments/diverged_trials.py [--checkpoint checkpoints/climb/policy.pt] [--skill climb]
+        [--params 0.45] [--trials 100] [--seed 0] [--time-limit 10] [--last 5] [--watch W ...] [--device cpu]
+        [--out FILE.json] [KEY=VALUE ...]
+
+Prints JSON: the evaluation's outcome counts; for every live policy step, the share with each overflow flag, apart
+for the worlds that diverged and the others; for each diverged world, its last ``--last`` steps (base height above
+the ground and pitch, base speed, fastest joint and its speed, constraint rows, overflow flags, robot shapes in
+contact).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+
+DEEP_M = 0.05
+"""A contact this deep [m] is no resting contact (the feet's spheres have radius 0.022 m, the trunk is 0.11 m high)."""
+
+
+class StepLog:
+    """Per policy step and world: overflow bits, constraint rows, base speed, fastest joint, live flag, and the
+    first step each world diverged at (the step's ``on_step`` of :func:`evaluate_skills`)."""
+
+    def __init__(self, watch: tuple[int, ...] = (), keep: int = 6) -> None:
+        self.watch, self.keep = set(watch), keep
+        self.watched: dict[int, list[list[dict]]] = {w: [] for w in watch}
+        """For each watched world, its contacts of the last ``keep`` steps (the step's last physics substep)."""
+        self.rows: dict[str, list[np.ndarray]] = {k: [] for k in
+                                                  ("overflow", "nefc", "speed", "qd_max", "qd_arg", "height",
+                                                   "pitch", "live", "deep")}
+        self.contacts: list[np.ndarray] = []
+        self.diverged_at: np.ndarray | None = None
+        self.shape_names: list[str] = []
+        self.joint_names: list[str] = []
+        self.prev_done: torch.Tensor | None = None
+        self.script = None
+
+    def __call__(self, env, script) -> None:
+        import warp as wp
+
+        d = env.sim.solver.mjw_data
+        overflow = wp.to_torch(d.overflow)
+        n = env.num_envs
+        qd = env.joint_vel.abs()
+        g = env.projected_gravity
+        if self.prev_done is None:
+            self.prev_done = torch.zeros(n, dtype=torch.bool, device=qd.device)
+        live_t = ~self.prev_done  # trials going into this step (some end with it)
+        self.prev_done = script.done.clone()
+        live = live_t.cpu().numpy()
+        self.rows["overflow"].append(overflow.cpu().numpy()[:n].copy())
+        self.rows["nefc"].append(wp.to_torch(d.nefc).cpu().numpy()[:n].copy())
+        self.rows["speed"].append(env.sim.body_qd[:, 0, :3].norm(dim=1).cpu().numpy())
+        self.rows["qd_max"].append(qd.max(1).values.cpu().numpy())
+        self.rows["qd_arg"].append(qd.argmax(1).cpu().numpy())
+        self.rows["height"].append(env.base_height.cpu().numpy().copy())
+        self.rows["pitch"].append(torch.rad2deg(torch.atan2(g[:, 0], -g[:, 2])).cpu().numpy())
+        self.rows["live"].append(live)
+        self.contacts.append((env.contact_force_norm > 1.0).cpu().numpy())
+        if self.diverged_at is None:
+            self.diverged_at = np.full(n, -1)
+            self.shape_names = list(env.sim.shape_names[:env.sim.shapes_per_world])
+            self.joint_names = [j.removesuffix("_joint") for j in env.sim.spec.joint_names]
+        newly = (env.diverged & live_t).cpu().numpy() & (self.diverged_at < 0)  # a trial's end, not after it
+        self.diverged_at[newly] = len(self.rows["live"]) - 1
+        self.script = script
+        nacon = int(d.nacon.numpy()[0])
+        deep = d.contact.dist.numpy()[:nacon] < -DEEP_M
+        self.rows["deep"].append(np.bincount(d.contact.worldid.numpy()[:nacon][deep], minlength=n)[:n])
+        if self.watch:
+            self._contacts(env, d)
+        overflow.zero_()  # the flags accumulate; each step reads its own
+
+    def outcomes(self) -> list[str]:
+        """Each world's trial outcome: "success", or its failure reason ("timeout" for none)."""
+        sc = self.script
+        return ["success" if bool(ok) else (r or "timeout") for ok, r in zip(sc.success.tolist(), sc.reason)]
+
+    def _contacts(self, env, d) -> None:
+        sim = env.sim
+        nacon = int(d.nacon.numpy()[0])
+        world = d.contact.worldid.numpy()[:nacon]
+        geom = d.contact.geom.numpy()[:nacon]
+        dist = d.contact.dist.numpy()[:nacon]
+        pos = d.contact.pos.numpy()[:nacon]
+        to_shape = sim.solver.mjc_geom_to_newton_shape.numpy()
+        names = list(sim.shape_names[:sim.shapes_per_world])
+        now = len(self.rows["live"]) - 1
+        for w, steps in self.watched.items():
+            if 0 <= self.diverged_at[w] < now:  # kept as they were when its trial diverged
+                continue
+            rows = []
+            for k in np.nonzero(world == w)[0]:
+                pair = []
+                for g in geom[k]:
+                    sh = int(to_shape[w, g])
+                    local = sh - w * sim.shape_stride
+                    pair.append(names[local] if 0 <= local < len(names) else "terrain" if sh >= 0 else f"geom{g}")
+                rows.append({"pair": pair, "dist_m": round(float(dist[k]), 4), "z_m": round(float(pos[k][2]), 3)})
+            steps.append(rows)
+            del steps[:-self.keep]
+
+
+def deep_by_outcome(deep: np.ndarray, live: np.ndarray, outcomes: list[str]) -> dict[str, dict[str, float]]:
+    """Per trial outcome: its worlds, the share of them with a contact deeper than ``DEEP_M`` on some live step,
+    and the share of their live steps with one."""
+    out = {}
+    oc = np.array(outcomes)
+    for o in sorted(set(outcomes)):
+        w = oc == o
+        m = live[:, w]
+        hit = (deep[:, w] > 0) & m
+        out[o] = {"worlds": int(w.sum()), "worlds_with_deep": round(float(hit.any(0).mean()), 3),
+                  "steps_with_deep": round(float(hit.sum() / max(int(m.sum()), 1)), 5)}
+    return out
+
+
+def flag_names(bits: int) -> list[str]:
+    from mujoco_warp import OverflowType
+
+    return [f.name for f in OverflowType if f.name not in ("NONE", "ALL") and bits & int(f)]
+
+
+def main(argv: list[str] | None = None) -> dict:
+    from quadwarp.eval.skills import evaluate_skills
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--checkpoint", default=str(REPO / "checkpoints" / "climb" / "policy.pt"))
+    ap.add_argument("--skill", default="climb")
+    ap.add_argument("--params", type=float, nargs="+", default=[0.45])
+    ap.add_argument("--trials", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--time-limit", type=float, default=10.0, help="seconds to cross (default: 10)")
+    ap.add_argument("--last", type=int, default=5, help="steps before the divergence to show (default: 5)")
+    ap.add_argument("--watch", type=int, nargs="*", default=[],
+                    help="worlds whose contacts (pair, distance, height) to show for the last steps")
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--out", default=None, help="also write the JSON here")
+    ap.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
+    args = ap.parse_args(argv)
+    if args.trials < 1 or args.last < 1:
+        ap.error("--trials and --last must be at least 1")
+
+    log = StepLog(tuple(args.watch), args.last + 1)
+    res = evaluate_skills(args.checkpoint, [args.skill], trials=args.trials, device=args.device, seed=args.seed,
+                          params={args.skill: args.params}, time_limit_s=args.time_limit,
+                          overrides=args.overrides, on_step=log)
+    rows = {k: np.stack(v) for k, v in log.rows.items()}  # (steps, N)
+    contacts = np.stack(log.contacts)  # (steps, N, shapes)
+    div_at = log.diverged_at
+    shape_names, joint_names = log.shape_names, log.joint_names
+    live = rows["live"].astype(bool)
+    div = div_at >= 0
+    from mujoco_warp import OverflowType
+
+    def share(mask: np.ndarray) -> dict[str, float]:
+        m = live & mask[None, :]
+        steps = int(m.sum())
+        out = {"steps": steps}
+        for f in OverflowType:
+            if f.name in ("NONE", "ALL"):
+                continue
+            hit = int(((rows["overflow"] & int(f)) != 0)[m].sum())
+            if hit:
+                out[f.name] = round(hit / max(steps, 1), 5)
+        out["nefc_max"] = int(rows["nefc"][m].max()) if steps else 0
+        out["deep_contact_steps"] = int((rows["deep"][m] > 0).sum())
+        return out
+
+    worlds = []
+    for w in np.nonzero(div)[0]:
+        t = int(div_at[w])
+        steps = []
+        for s in range(max(0, t - args.last), t + 1):
+            steps.append({"step": s, "height_m": round(float(rows["height"][s, w]), 3),
+                          "pitch_deg": round(float(rows["pitch"][s, w]), 1),
+                          "base_speed_mps": round(float(rows["speed"][s, w]), 2),
+                          "fastest_joint": joint_names[int(rows["qd_arg"][s, w])],
+                          "joint_speed_radps": round(float(rows["qd_max"][s, w]), 1),
+                          "nefc": int(rows["nefc"][s, w]), "overflow": flag_names(int(rows["overflow"][s, w])),
+                          "in_contact": [shape_names[i] for i in np.nonzero(contacts[s, w])[0]]})
+        entry = {"world": int(w), "diverged_at_step": t, "last_steps": steps}
+        if int(w) in log.watched:
+            entry["contacts_last_steps"] = log.watched[int(w)]
+        worlds.append(entry)
+    out = {"checkpoint": args.checkpoint, "skill": args.skill, "params": args.params, "trials": args.trials,
+           "seed": args.seed, "outcomes": {f"{r['param']:.2f}": {"successes": r["successes"], **r["failures"]}
+                                           for r in res["skills"][args.skill]["results"]},
+           "overflow_share": {"diverged_worlds": share(div), "other_worlds": share(~div)},
+           "deep_contacts": deep_by_outcome(rows["deep"], live, log.outcomes()),
+           "diverged": worlds}
+    text = json.dumps(out, indent=1)
+    print(text)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,53 @@
+"""experiments/diverged_trials.py: its pure parts, and end to end on the CPU with 2 robots (Newton worlds: slow)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "experiments" / "diverged_trials.py"
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("diverged_trials", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_deep_by_outcome_counts_live_steps_only():
+    m = _module()
+    deep = np.array([[0, 1, 0], [2, 0, 0], [0, 0, 1]])  # (steps, worlds)
+    live = np.array([[True, True, True], [True, True, True], [False, True, True]])
+    out = m.deep_by_outcome(deep, live, ["success", "success", "diverged"])
+    # world 0's step 2 is after its trial: not counted; world 1 has one deep step of 3
+    assert out["success"] == {"worlds": 2, "worlds_with_deep": 1.0, "steps_with_deep": round(2 / 5, 5)}
+    assert out["diverged"] == {"worlds": 1, "worlds_with_deep": 1.0, "steps_with_deep": round(1 / 3, 5)}
+
+
+def test_flag_names_reads_the_overflow_bits():
+    from mujoco_warp import OverflowType
+
+    m = _module()
+    assert m.flag_names(0) == []
+    assert m.flag_names(int(OverflowType.HFIELD | OverflowType.NEFC)) == ["NEFC", "HFIELD"]
+
+
+@pytest.mark.slow
+def test_diverged_trials_reports_each_diverged_world(tmp_path):
+    m = _module()
+    # a runaway bound of 1e-4 m/s: both robots "diverge" at their first step, so both are reported
+    out = tmp_path / "d.json"
+    r = m.main(["--trials", "2", "--params", "0.3", "--time-limit", "0.2", "--last", "2", "--watch", "1",
+                "--out", str(out), "env.terminations.diverged_speed=1e-4"])
+    assert out.is_file()
+    assert r["outcomes"]["0.30"] == {"successes": 0, "diverged": 2}
+    assert [w["world"] for w in r["diverged"]] == [0, 1]
+    assert all(w["diverged_at_step"] == 0 and len(w["last_steps"]) == 1 for w in r["diverged"])
+    assert "contacts_last_steps" in r["diverged"][1] and "contacts_last_steps" not in r["diverged"][0]
+    assert r["overflow_share"]["diverged_worlds"]["steps"] == 2  # one live step each
+    assert r["overflow_share"]["other_worlds"]["steps"] == 0
+    assert sum(v["worlds"] for v in r["deep_contacts"].values()) == 2
