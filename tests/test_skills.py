@@ -43,6 +43,27 @@ def test_climb_lane_has_a_block_of_height_h(h):
         assert np.abs(z[xs < lane.near_x - 0.4]).max() <= S.ROUGHNESS_M + 1e-6
 
 
+@pytest.mark.parametrize("h", [0.25, 0.45])
+def test_block_boxes_builds_the_climb_block_as_a_box_between_the_same_sides(h):
+    grid = S.skill_scene([("climb", h), ("leap", 0.3), ("climb-back", h)], seed=3)
+    boxed = S.skill_scene([("climb", h), ("leap", 0.3), ("climb-back", h)], seed=3, block_boxes=True)
+    assert boxed.meta["block_boxes"] and not grid.meta["block_boxes"] and len(grid.boxes) == 0
+    assert boxed.meta["lanes"] == grid.meta["lanes"]  # same sides, same built height
+    lanes = S.scene_lanes(boxed)
+    climb = [ln for ln in lanes if ln.skill != "leap"]
+    assert len(boxed.boxes) == len(climb) == 2
+    lo, hi = boxed.boxes.aabb()
+    for k, lane in enumerate(climb):
+        np.testing.assert_allclose([lo[k][0], hi[k][0]], [lane.near_x, lane.far_x], atol=1e-5)
+        np.testing.assert_allclose([lo[k][2], hi[k][2]], [0.0, h], atol=1e-5)
+        assert hi[k][1] - lo[k][1] > S.LANE_PITCH_M - 0.2 and abs(0.5 * (lo[k][1] + hi[k][1]) - lane.y) < 1e-5
+        xs, z = _profile(boxed, lane)  # no block left in the height field: flat under and around the box
+        np.testing.assert_allclose(z[(xs > lane.near_x - 0.25) & (xs < lane.far_x + 0.25)], 0.0, atol=1e-6)
+    assert int(boxed.boxes.kind[0]) == int(ObstacleType.BLOCK)
+    leap = lanes[1]  # the other lanes are as before
+    np.testing.assert_array_equal(_profile(boxed, leap)[1], _profile(grid, leap)[1])
+
+
 @pytest.mark.parametrize("w", [0.20, 0.30, 0.45, 0.50])
 def test_leap_lane_has_a_gap_of_width_w(w):
     scene = S.skill_scene([("leap", w), ("leap-stop", w)], seed=1)
@@ -259,6 +280,7 @@ def test_eval_cli_parses():
                                                                                      "leap-stop", 3)
     assert not args.contacts_allowed
     assert build_parser().parse_args(["eval", "skills", "runs/x", "--contacts-allowed"]).contacts_allowed
+    assert not args.block_boxes and build_parser().parse_args(["eval", "skills", "x", "--block-boxes"]).block_boxes
     with pytest.raises(SystemExit):
         build_parser().parse_args(["eval", "skills", "runs/x", "--skill", "swim"])
 
@@ -321,6 +343,9 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert "config overrides: `env.sim.joint_damping=2.0`" in (out / "skills.md").read_text()
     S.write_report({**result, "contacts_fail": False}, tmp_path / "diag")  # --contacts-allowed says so
     assert "Diagnosis, not the protocol (`--contacts-allowed`)" in (tmp_path / "diag" / "skills.md").read_text()
+    assert not result["block_boxes"]
+    S.write_report({**result, "block_boxes": True}, tmp_path / "boxes")  # --block-boxes says so
+    assert "Diagnosis, not the protocol (`--block-boxes`)" in (tmp_path / "boxes" / "skills.md").read_text()
     assert result["host"]["packages"]["warp-lang"] == wp.config.version and result["host"]["card"] is None
     assert f"warp-lang {wp.config.version}" in (out / "skills.md").read_text()
     assert (out / "skills.png").read_bytes()[:4] == b"\x89PNG"

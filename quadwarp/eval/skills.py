@@ -3,7 +3,8 @@
 Every (skill, parameter) gets one straight lane along +x in one shared scene (lanes side by side along y, far enough
 apart that the 1 m wide map never sees a neighbour's obstacle), and every trial one world of one robot in it:
 
-- ``climb``: a block of height h (0.25-0.50 m) across the lane, in the height field, walk forward over it;
+- ``climb``: a block of height h (0.25-0.50 m) across the lane, in the height field (``block_boxes``, a diagnosis:
+  a box in the physics, whose faces are vertical, not a slope across one height-field sample), walk forward over it;
 - ``climb-back``: the same block: forward until across, then walk backwards for ``BACK_TIME_S``;
 - ``leap``: a pit 1 m deep of width w (0.20-0.50 m) across the lane, forward all the time;
 - ``leap-stop``: the same gap: forward to its edge, stand for ``STOP_TIME_S``, then forward again;
@@ -118,12 +119,16 @@ def obstacle_depth(skill: str, param: float) -> float:
     return SLAB_DEPTH_M if skill == "crawl" else BLOCK_DEPTH_M
 
 
-def skill_scene(lanes: list[tuple[str, float]], seed: int = 0, resolution: float = RESOLUTION_M) -> Scene:
+def skill_scene(lanes: list[tuple[str, float]], seed: int = 0, resolution: float = RESOLUTION_M,
+                block_boxes: bool = False) -> Scene:
     """The test scene of ``lanes`` [(skill, parameter [m]), ...], lane k centred on y = (k + 0.5) * LANE_PITCH_M.
 
     Block tops and gap widths are whole numbers of samples: a block of samples i0..i1 has its sides (half height)
-    at (i0 - 0.5) r and (i1 + 0.5) r, a pit likewise, so widths are (samples) * r. ``meta["lanes"]`` records, per
-    lane, skill, param, y_m, near_x_m, far_x_m and the built value under the parameter's name.
+    at (i0 - 0.5) r and (i1 + 0.5) r, a pit likewise, so widths are (samples) * r. ``block_boxes`` builds each
+    climb block as a BLOCK box between those sides instead (flat ground under it; the box a little short of the
+    lane's edges, as the crawl slab): its faces are vertical, where the height field's rise across one sample
+    (from (i0 - 1) r to i0 r). ``meta["lanes"]`` records, per lane, skill, param, y_m, near_x_m, far_x_m and the
+    built value under the parameter's name.
     """
     r = float(resolution)
     nx = int(round(LANE_LENGTH_M / r)) + 1
@@ -143,7 +148,11 @@ def skill_scene(lanes: list[tuple[str, float]], seed: int = 0, resolution: float
         quiet = (x >= near - 0.3) & (x <= far + 0.3)
         heights[np.ix_(quiet, cols)] = 0.0
         built = float(param)
-        if skill in ("climb", "climb-back"):
+        if skill in ("climb", "climb-back") and block_boxes:
+            boxes.append(Boxes.make([0.5 * (near + far), yc, 0.5 * param],
+                                    [0.5 * (far - near), 0.5 * LANE_PITCH_M - 0.05, 0.5 * param],
+                                    0.0, ObstacleType.BLOCK))
+        elif skill in ("climb", "climb-back"):
             heights[i0:i0 + n, cols] = param
         elif skill in ("leap", "leap-stop"):
             heights[i0:i0 + n, cols] = -PIT_DEPTH_M
@@ -156,7 +165,7 @@ def skill_scene(lanes: list[tuple[str, float]], seed: int = 0, resolution: float
                       "near_x_m": round(near, 6), "far_x_m": round(far, 6)})
     spawns = [[OBSTACLE_X_M - SPAWN_GAP_M, m["y_m"], 0.0] for m in metas]
     meta = {"kind": "skill_test", "seed": int(seed), "resolution_m": r, "lane_pitch_m": LANE_PITCH_M,
-            "lanes": metas}
+            "block_boxes": bool(block_boxes), "lanes": metas}
     return Scene(HeightField((0.0, 0.0), r, heights.astype(np.float32)), Boxes.concat(boxes), spawns=spawns,
                  meta=meta)
 
@@ -298,11 +307,12 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                     seed: int = 0, speed: float = 0.9, time_limit_s: float = 10.0,
                     params: dict[str, list[float]] | None = None, domain_rand: bool = True,
                     overrides: list[str] | None = None, record: str | Path | None = None,
-                    contacts_fail: bool = True,
+                    contacts_fail: bool = True, block_boxes: bool = False,
                     on_step: Callable[[Any, ScriptedCommands], None] | None = None) -> dict[str, Any]:
     """Run ``trials`` worlds per (skill, parameter) at once in one env; returns the results as JSON-ready dict.
     ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it; ``contacts_fail=False`` is
-    :func:`eval_config`'s diagnosis (no contact ends a trial); ``on_step(env, script)``, for diagnoses, sees each
+    :func:`eval_config`'s diagnosis (no contact ends a trial), ``block_boxes`` :func:`skill_scene`'s (the climb
+    blocks as boxes); ``on_step(env, script)``, for diagnoses, sees each
     policy step's state after the script's update (``experiments/diverged_trials.py``).
 
     The env is the run's (its config.yaml, else the defaults) on the :func:`skill_scene` of the selected lanes, with
@@ -317,7 +327,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
     lanes_spec = [(s, float(p)) for s in skills for p in (params or {}).get(s, PARAMS[s])]
-    scene = skill_scene(lanes_spec, seed)
+    scene = skill_scene(lanes_spec, seed, block_boxes=block_boxes)
     lanes = scene_lanes(scene)
     world_lane = np.repeat(np.arange(len(lanes)), trials)
     n = len(world_lane)
@@ -326,6 +336,9 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     spawn = np.stack([np.full(n, OBSTACLE_X_M - SPAWN_GAP_M), np.array([lanes[i].y for i in world_lane])
                       + rng.uniform(-0.1, 0.1, n), rng.uniform(-0.05, 0.05, n)], 1)
     env = LocomotionEnv(cfg.env, scene=scene, spawn_poses=spawn)
+    if block_boxes and not _boxes_in_physics(env):
+        raise ValueError("block_boxes: the climb blocks would be in the map only; the config has no boxes in the "
+                         "physics (env.sim.boxes_per_world is 0)")
     policy = load_policy(ckpt, env, cfg.ppo.device)
     script = ScriptedCommands(lanes, world_lane, speed, time_limit_s, env.step_dt, env.device)
     t_build = time.perf_counter() - t0
@@ -379,7 +392,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "by_factor": {f: factor_split(success[w], v[w]) for f, v in factors.items()}})
     return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
-            "contacts_fail": bool(contacts_fail),
+            "contacts_fail": bool(contacts_fail), "block_boxes": bool(block_boxes),
             "boxes_in_physics": _boxes_in_physics(env), "policy_steps": script.step,
             "build_s": round(t_build, 2), "rollout_s": round(time.perf_counter() - t0 - t_build, 2),
             "host": host_info(str(env.device)), "overrides": list(overrides or []), "skills": results,
@@ -468,6 +481,9 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     if not result.get("contacts_fail", True):
         lines += ["Diagnosis, not the protocol (`--contacts-allowed`): no contact ends a trial; falls, tilts, leaving "
                   "the lane and the time limit still do.", ""]
+    if result.get("block_boxes", False):
+        lines += ["Diagnosis, not the protocol (`--block-boxes`): each climb block is a box in the physics, its faces "
+                  "vertical (the protocol's height-field block rises across one sample).", ""]
     if not result.get("boxes_in_physics", False) and "crawl" in result["skills"]:
         lines += ["Note: the simulator does not collide with boxes, so the crawl slab is seen in the map only.", ""]
     for skill, entry in result["skills"].items():
