@@ -8,9 +8,11 @@ read at every policy step, beside each world's constraint rows, base speed and f
         [--out FILE.json] [KEY=VALUE ...]
 
 Prints JSON: the evaluation's outcome counts; for every live policy step, the share with each overflow flag, apart
-for the worlds that diverged and the others; for each diverged world, its last ``--last`` steps (base height above
-the ground and pitch, base speed, fastest joint and its speed, constraint rows, overflow flags, robot shapes in
-contact).
+for the worlds that diverged and the others; per trial outcome, how many worlds and steps had a contact deeper than
+``DEEP_M``; for each diverged world, its last ``--last`` steps (base height above the ground and pitch, base speed,
+fastest joint and its speed, constraint rows, overflow flags, robot shapes in contact) and, for the ``--watch``
+worlds, each contact of those steps (the pair, its distance, its height). World w is trial w % trials of parameter
+w // trials.
 """
 
 from __future__ import annotations
@@ -155,6 +157,9 @@ def main(argv: list[str] | None = None) -> dict:
     args = ap.parse_args(argv)
     if args.trials < 1 or args.last < 1:
         ap.error("--trials and --last must be at least 1")
+    worlds = args.trials * len(args.params)
+    if any(not 0 <= w < worlds for w in args.watch):
+        ap.error(f"--watch: worlds are 0-{worlds - 1} ({args.trials} trials x {len(args.params)} parameters)")
 
     log = StepLog(tuple(args.watch), args.last + 1)
     res = evaluate_skills(args.checkpoint, [args.skill], trials=args.trials, device=args.device, seed=args.seed,
@@ -207,8 +212,11 @@ def main(argv: list[str] | None = None) -> dict:
     text = json.dumps(out, indent=1)
     print(text)
     if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text + "\n")
+        path = Path(args.out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(text + "\n")
+        tmp.replace(path)
     return out
 
 

@@ -28,6 +28,12 @@ def test_deep_by_outcome_counts_live_steps_only():
     assert out["diverged"] == {"worlds": 1, "worlds_with_deep": 1.0, "steps_with_deep": round(1 / 3, 5)}
 
 
+def test_watch_outside_the_worlds_is_an_error(capsys):
+    with pytest.raises(SystemExit):
+        _module().main(["--trials", "2", "--params", "0.3", "0.4", "--watch", "4"])
+    assert "--watch: worlds are 0-3" in capsys.readouterr().err
+
+
 def test_flag_names_reads_the_overflow_bits():
     from mujoco_warp import OverflowType
 
