@@ -4,12 +4,12 @@ constraint rows past ``njmax``, contacts past ``nconmax``, a height-field pair p
 read at every policy step, beside each world's constraint rows, base speed and fastest joint.
 
     python experiments/diverged_trials.py [--checkpoint checkpoints/climb/policy.pt] [--skill climb]
-        [--params 0.45] [--trials 100] [--seed 0] [--time-limit 10] [--last 5] [--watch W ...] [--device cpu]
+        [--params 0.45] [--trials 100] [--seed 0] [--time-limit 10] [--last 5] [--watch W ...] [--block-boxes] [--device cpu]
         [--out FILE.json] [KEY=VALUE ...]
 
 Prints JSON: the evaluation's outcome counts; for every live policy step, the share with each overflow flag, apart
 for the worlds that diverged and the others; per trial outcome, how many worlds and steps had a contact deeper than
-``DEEP_M``; for each diverged world, its last ``--last`` steps (base height above the ground and pitch, base speed,
+``DEEP_M``, and which robot shapes were in contact at the trials' last step; for each diverged world, its last ``--last`` steps (base height above the ground and pitch, base speed,
 fastest joint and its speed, constraint rows, overflow flags, robot shapes in contact) and, for the ``--watch``
 worlds, each contact of those steps (the pair, its distance, its height). World w is trial w % trials of parameter
 w // trials.
@@ -132,6 +132,20 @@ def deep_by_outcome(deep: np.ndarray, live: np.ndarray, outcomes: list[str]) -> 
     return out
 
 
+def contacts_at_end(contacts: np.ndarray, live: np.ndarray, outcomes: list[str],
+                    names: list[str]) -> dict[str, dict[str, int]]:
+    """Per trial outcome: how many of its worlds had each robot shape in contact (> 1 N) at their trial's last live
+    step (a failed trial's terminating step): which shape a "trunk contact" was, the trunk box or the head's."""
+    last = live.shape[0] - 1 - np.argmax(live[::-1], axis=0)  # (N,) last live step of each world
+    at_end = contacts[last, np.arange(live.shape[1])]  # (N, shapes)
+    out: dict[str, dict[str, int]] = {}
+    for o in sorted(set(outcomes)):
+        w = np.array(outcomes) == o
+        counts = at_end[w].sum(0)
+        out[o] = {names[i]: int(c) for i, c in enumerate(counts) if c}
+    return out
+
+
 def flag_names(bits: int) -> list[str]:
     from mujoco_warp import OverflowType
 
@@ -151,6 +165,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--last", type=int, default=5, help="steps before the divergence to show (default: 5)")
     ap.add_argument("--watch", type=int, nargs="*", default=[],
                     help="worlds whose contacts (pair, distance, height) to show for the last steps")
+    ap.add_argument("--block-boxes", action="store_true", help="climb blocks as boxes (eval skills --block-boxes)")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--out", default=None, help="also write the JSON here")
     ap.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
@@ -164,7 +179,7 @@ def main(argv: list[str] | None = None) -> dict:
     log = StepLog(tuple(args.watch), args.last + 1)
     res = evaluate_skills(args.checkpoint, [args.skill], trials=args.trials, device=args.device, seed=args.seed,
                           params={args.skill: args.params}, time_limit_s=args.time_limit,
-                          overrides=args.overrides, on_step=log)
+                          overrides=args.overrides, block_boxes=args.block_boxes, on_step=log)
     rows = {k: np.stack(v) for k, v in log.rows.items()}  # (steps, N)
     contacts = np.stack(log.contacts)  # (steps, N, shapes)
     div_at = log.diverged_at
@@ -204,10 +219,11 @@ def main(argv: list[str] | None = None) -> dict:
             entry["contacts_last_steps"] = log.watched[int(w)]
         worlds.append(entry)
     out = {"checkpoint": args.checkpoint, "skill": args.skill, "params": args.params, "trials": args.trials,
-           "seed": args.seed, "outcomes": {f"{r['param']:.2f}": {"successes": r["successes"], **r["failures"]}
+           "seed": args.seed, "block_boxes": args.block_boxes, "outcomes": {f"{r['param']:.2f}": {"successes": r["successes"], **r["failures"]}
                                            for r in res["skills"][args.skill]["results"]},
            "overflow_share": {"diverged_worlds": share(div), "other_worlds": share(~div)},
            "deep_contacts": deep_by_outcome(rows["deep"], live, log.outcomes()),
+           "contacts_at_end": contacts_at_end(contacts, live, log.outcomes(), shape_names),
            "diverged": worlds}
     text = json.dumps(out, indent=1)
     print(text)

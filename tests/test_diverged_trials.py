@@ -28,6 +28,17 @@ def test_deep_by_outcome_counts_live_steps_only():
     assert out["diverged"] == {"worlds": 1, "worlds_with_deep": 1.0, "steps_with_deep": round(1 / 3, 5)}
 
 
+def test_contacts_at_end_reads_each_world_at_its_last_live_step():
+    m = _module()
+    contacts = np.zeros((3, 2, 2), bool)  # (steps, worlds, shapes)
+    contacts[1, 0, 0] = True  # world 0 ends at step 1 on shape "trunk"
+    contacts[2, 0, 1] = True  # after its end: not counted
+    contacts[2, 1, 1] = True  # world 1 goes to the last step, on "head"
+    live = np.array([[True, True], [True, True], [False, True]])
+    out = m.contacts_at_end(contacts, live, ["terminated (trunk contact)", "success"], ["trunk", "head"])
+    assert out == {"terminated (trunk contact)": {"trunk": 1}, "success": {"head": 1}}
+
+
 def test_watch_outside_the_worlds_is_an_error(capsys):
     with pytest.raises(SystemExit):
         _module().main(["--trials", "2", "--params", "0.3", "0.4", "--watch", "4"])
@@ -57,3 +68,4 @@ def test_diverged_trials_reports_each_diverged_world(tmp_path):
     assert r["overflow_share"]["diverged_worlds"]["steps"] == 2  # one live step each
     assert r["overflow_share"]["other_worlds"]["steps"] == 0
     assert sum(v["worlds"] for v in r["deep_contacts"].values()) == 2
+    assert set(r["contacts_at_end"]) == {"diverged"}
