@@ -2,24 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "experiments" / "diverged_trials.py"
+
+@pytest.fixture
+def m(experiment):
+    return experiment("diverged_trials")
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("diverged_trials", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_deep_by_outcome_counts_live_steps_only():
-    m = _module()
+def test_deep_by_outcome_counts_live_steps_only(m):
     deep = np.array([[0, 1, 0], [2, 0, 0], [0, 0, 1]])  # (steps, worlds)
     live = np.array([[True, True, True], [True, True, True], [False, True, True]])
     out = m.deep_by_outcome(deep, live, ["success", "success", "diverged"])
@@ -28,8 +20,7 @@ def test_deep_by_outcome_counts_live_steps_only():
     assert out["diverged"] == {"worlds": 1, "worlds_with_deep": 1.0, "steps_with_deep": round(1 / 3, 5)}
 
 
-def test_contacts_at_end_reads_each_world_at_its_last_live_step():
-    m = _module()
+def test_contacts_at_end_reads_each_world_at_its_last_live_step(m):
     contacts = np.zeros((3, 2, 2), bool)  # (steps, worlds, shapes)
     contacts[1, 0, 0] = True  # world 0 ends at step 1 on shape "trunk"
     contacts[2, 0, 1] = True  # after its end: not counted
@@ -39,23 +30,21 @@ def test_contacts_at_end_reads_each_world_at_its_last_live_step():
     assert out == {"terminated (trunk contact)": {"trunk": 1}, "success": {"head": 1}}
 
 
-def test_watch_outside_the_worlds_is_an_error(capsys):
+def test_watch_outside_the_worlds_is_an_error(m, capsys):
     with pytest.raises(SystemExit):
-        _module().main(["--trials", "2", "--params", "0.3", "0.4", "--watch", "4"])
+        m.main(["--trials", "2", "--params", "0.3", "0.4", "--watch", "4"])
     assert "--watch: worlds are 0-3" in capsys.readouterr().err
 
 
-def test_flag_names_reads_the_overflow_bits():
+def test_flag_names_reads_the_overflow_bits(m):
     from mujoco_warp import OverflowType
 
-    m = _module()
     assert m.flag_names(0) == []
     assert m.flag_names(int(OverflowType.HFIELD | OverflowType.NEFC)) == ["NEFC", "HFIELD"]
 
 
 @pytest.mark.slow
-def test_diverged_trials_reports_each_diverged_world(tmp_path):
-    m = _module()
+def test_diverged_trials_reports_each_diverged_world(m, tmp_path):
     # a runaway bound of 1e-4 m/s: both robots "diverge" at their first step, so both are reported
     out = tmp_path / "d.json"
     r = m.main(["--trials", "2", "--params", "0.3", "--time-limit", "0.2", "--last", "2", "--watch", "1",

@@ -2,26 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "experiments" / "jump_height.py"
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("jump_height", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
 
 @pytest.mark.slow
-def test_less_damping_jumps_higher_and_the_json_is_written(tmp_path, capsys):
+def test_less_damping_jumps_higher_and_the_json_is_written(experiment, tmp_path, capsys):
     out = tmp_path / "jump.json"
-    r = _module().main(["--damping", "2.0", "0.5", "--out", str(out)])
+    r = experiment("jump_height").main(["--damping", "2.0", "0.5", "--out", str(out)])
     hi, lo = r["jumps"]
     assert (hi["joint_damping"], lo["joint_damping"]) == (2.0, 0.5)
     for j in r["jumps"]:  # the robot leaves the ground: the base rises past its standing height (~0.28 m)
@@ -31,7 +20,7 @@ def test_less_damping_jumps_higher_and_the_json_is_written(tmp_path, capsys):
     assert json.loads(out.read_text()) == r == json.loads(printed[printed.index('{\n "device"'):])
 
 
-def test_negative_damping_is_refused(capsys):
+def test_negative_damping_is_refused(experiment, capsys):
     with pytest.raises(SystemExit):
-        _module().main(["--damping", "-1"])
+        experiment("jump_height").main(["--damping", "-1"])
     assert "--damping values must be >= 0" in capsys.readouterr().err
