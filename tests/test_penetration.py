@@ -125,3 +125,84 @@ def test_soft_trunk_env_measures_the_trunk_inside_a_block_and_eval_makes_it_hard
     assert hard.sim.penetrable_bodies == [] and hard.rewards.penetration_depth.weight == 0.0
     assert hard.rewards.penetration_volume.weight == 0.0
     assert eval_config(CLIMB, 2, "cpu", 0, overrides=over, hard_dynamics=False).env.sim.penetrable_bodies == ["base"]
+
+
+def box_distance_reference(points, center, quat, half, valid, far=1.0e3):
+    """Point by point, box by box: the distance to the box's surface outside it, minus the depth inside; the least."""
+    n, p = points.shape[:2]
+    out = np.full((n, p), far)
+    for i in range(n):
+        for j in range(p):
+            for k in range(center.shape[1]):
+                if valid[i, k]:
+                    e = np.abs(rot(quat[i, k]).T @ (points[i, j] - center[i, k])) - half[i, k]
+                    d = np.linalg.norm(np.maximum(e, 0.0)) if (e > 0).any() else float(e.max())
+                    out[i, j] = min(out[i, j], d)
+    return out
+
+
+def test_hand_worked_box_distances_and_clearance():
+    # a 1 m cube at the origin: a point 0.2 m above its top, one 0.3 m beyond an edge along x and z, one 0.1 inside
+    pts = torch.tensor([[[0.0, 0.0, 0.7], [0.8, 0.0, 0.8], [0.0, 0.0, 0.4]]])
+    c, q = torch.zeros(1, 2, 3), torch.tensor([[[0.0, 0.0, 0.0, 1.0]] * 2])
+    h = torch.tensor([[[0.5, 0.5, 0.5], [9.0, 9.0, 9.0]]])
+    d = P.box_distance(pts, c, q, h, torch.tensor([[True, False]]))
+    torch.testing.assert_close(d, torch.tensor([[0.2, 0.3 * 2.0 ** 0.5, -0.1]]))
+    none = P.box_distance(pts, c[:, :0], q[:, :0], h[:, :0], torch.zeros(1, 0, dtype=torch.bool))
+    assert none.eq(1.0e3).all()
+    # ground 0.6 m under the first and last (nearer than the box), 0 under the second (the box is nearer)
+    got = P.clearance(pts, torch.tensor([[0.6, 0.0, 0.6]]), d)
+    torch.testing.assert_close(got, torch.tensor([[0.1, 0.3 * 2.0 ** 0.5, -0.2]]))
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_box_distance_matches_the_reference(device):
+    rng = np.random.default_rng(2)
+    n, p, k = 4, 9, 3
+    points = rng.uniform(-1.0, 1.0, (n, p, 3))
+    center, half = rng.uniform(-0.5, 0.5, (n, k, 3)), rng.uniform(0.1, 0.8, (n, k, 3))
+    quat, valid = unit_quats(rng, (n, k)), rng.uniform(size=(n, k)) < 0.8
+    want = box_distance_reference(points, center, quat, half, valid)
+    assert (want < 0).sum() > 3 and (want > 0).sum() > 3  # points inside and outside
+    t = lambda a: torch.tensor(a, dtype=torch.float32, device=device)  # noqa: E731
+    got = P.box_distance(t(points), t(center), t(quat), t(half), torch.tensor(valid, device=device))
+    np.testing.assert_allclose(got.cpu().numpy(), want, atol=1e-5)
+
+
+def test_trunk_clearance_reward_counts_the_shortfall_under_the_margin():
+    from types import SimpleNamespace
+
+    from quadwarp.envs.rewards import trunk_clearance
+
+    env = SimpleNamespace(trunk_clearance=torch.tensor([[0.5, 0.02, -0.1], [0.03, 0.04, 1.0]]))
+    torch.testing.assert_close(trunk_clearance(env, margin=0.03), torch.tensor([0.01 + 0.03, 0.0]))
+
+
+@pytest.mark.slow
+def test_trunk_clearance_env_sees_the_belly_near_a_block_edge():
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.train import resolve
+    from quadwarp.terrain.scene import HeightField, Scene
+
+    h = np.zeros((61, 41), np.float32)
+    h[33:, :] = 0.45  # a 0.45 m block from x = 0.3 m on (height field origin at x = -3 m)
+    scene = Scene(HeightField((-3.0, -2.0), 0.1, h))
+    over = ["env.num_envs=2", "env.domain_rand.enabled=false", "env.sim.boxes_per_world=0",
+            "env.rewards.trunk_clearance.weight=-10.0"]
+    env = LocomotionEnv(resolve(CLIMB, over, device="cpu").env, scene=scene,
+                        spawn_poses=np.array([[-1.0, 0.0, 0.0], [0.1, 0.0, 0.0]]))
+    env.reset()
+    # world 1 just before the face, its base at the block's top: the trunk's front half over the edge, low
+    pose = torch.tensor([[-1.0, 0.0, 0.33, 0.0], [0.1, 0.0, 0.47, 0.0]])
+    env.sim.reset_worlds(torch.tensor([False, True]), pose, env.default_joint_pos.expand(2, -1))
+    env._refresh_state()
+    assert env.trunk_clearance.shape == (2, 22)  # the trunk box's 20 points, the head's cylinder and sphere
+    c0 = env.trunk_clearance[0]
+    assert float(c0.min()) > 0.2  # standing on the floor: the belly ~0.27 m up
+    assert float(env.trunk_clearance[1].min()) < 0.0  # the front of the belly is inside the block
+    from quadwarp.envs.rewards import trunk_clearance
+
+    r = trunk_clearance(env)
+    assert float(r[0]) == 0.0 and float(r[1]) > 0.03
+    off = LocomotionEnv(resolve(CLIMB, over[:3], device="cpu").env, scene=scene)
+    assert off.trunk_clearance.shape == (2, 0)  # computed only with the term on

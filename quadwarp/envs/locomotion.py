@@ -162,6 +162,12 @@ class LocomotionEnv(EnvBase):
         self.penetration, self.penetration_speed = z(n, len(self._pen_body)), z(n, len(self._pen_body))
         """Depth [m] in the terrain and speed [m/s] of the penetrable bodies' sample points (``sim.penetrable_bodies``;
         none: 0 columns). Shape: (N, P)."""
+        self._trunk_local, self._trunk_body = self._shape_points(sim, sim.body_shape_indices([sim.spec.base_body])
+                                                                 if self.reward_terms["trunk_clearance"].weight
+                                                                 != 0.0 else [])
+        self.trunk_clearance = z(n, len(self._trunk_body))
+        """Clearance [m] of the trunk's sample points from the terrain (height field or box), with the
+        ``trunk_clearance`` reward on (else 0 columns). Shape: (N, P)."""
         self.terminated = torch.zeros(n, dtype=torch.bool, device=dev)
         self.truncated = torch.zeros(n, dtype=torch.bool, device=dev)
         self.episode_length = torch.zeros(n, dtype=torch.long, device=dev)
@@ -455,11 +461,15 @@ class LocomotionEnv(EnvBase):
 
     def _penetration_points(self, sim: LocomotionSim) -> tuple[torch.Tensor, torch.Tensor]:
         """Sample points (P, 3) of the penetrable shapes in their bodies' frames, and those bodies (P,)."""
+        return self._shape_points(sim, sim.penetrable_shapes)
+
+    def _shape_points(self, sim: LocomotionSim, shapes) -> tuple[torch.Tensor, torch.Tensor]:
+        """Sample points (P, 3) of robot ``shapes`` (per-world indices) in their bodies' frames, and those bodies."""
         import newton
 
         m, pts, bodies = sim.model, [], []
         types, scale, xf = m.shape_type.numpy(), m.shape_scale.numpy(), m.shape_transform.numpy()
-        for i in sim.penetrable_shapes:  # world 0's robot shapes are the model's first
+        for i in shapes:  # world 0's robot shapes are the model's first
             p = penetration.shape_points(int(types[i]) == int(newton.GeoType.BOX), scale[i], xf[i, :3], xf[i, 3:7])
             pts.append(p)
             bodies += [int(sim.shape_body[i])] * len(p)
@@ -473,6 +483,12 @@ class LocomotionEnv(EnvBase):
         depth = penetration.heightfield_depth(pts, self.ground_height(pts[..., 0], pts[..., 1]))
         self.penetration.copy_(torch.maximum(depth, penetration.box_depth(pts, *self.sim.placed_boxes())))
         self.penetration_speed.copy_(speed)
+
+    def _refresh_trunk_clearance(self) -> None:
+        """``trunk_clearance`` from the trunk's pose, the height field and the placed boxes."""
+        pts, _ = penetration.points_world(self.sim.body_q, self.sim.body_qd, self._trunk_local, self._trunk_body)
+        boxes = penetration.box_distance(pts, *self.sim.placed_boxes())
+        self.trunk_clearance.copy_(penetration.clearance(pts, self.ground_height(pts[..., 0], pts[..., 1]), boxes))
 
     def _refresh_state(self) -> None:
         """Base-frame velocities, gravity, heading, heights and contacts from the sim's views."""
@@ -491,6 +507,8 @@ class LocomotionEnv(EnvBase):
             self.feet_pos_w)))
         if len(self._pen_body):
             self._refresh_penetration()
+        if len(self._trunk_body):
+            self._refresh_trunk_clearance()
 
     def _resample_every(self) -> int:
         return max(1, int(round(self.cfg.commands.resampling_time_s / self.step_dt)))

@@ -4,7 +4,9 @@
 Points are fixed in their body's frame (``shape_points``): for a box shape a 5 x 2 x 2 grid over its surface
 (corners, edge midpoints and the points between), for any other shape its centre. A point's depth is the larger of
 how far it lies below the height field (``ground - z``) and how far inside the nearest face of a box it lies (boxes of
-any pose; 0 outside). All functions are pure; ``tests/test_penetration.py`` holds their NumPy references.
+any pose; 0 outside). The trunk's clearance (``trunk_clearance`` reward) reads the same points on a colliding trunk:
+the height above the height field or the distance to the nearest box, whichever is less. All functions are pure;
+``tests/test_penetration.py`` holds their NumPy references.
 """
 
 from __future__ import annotations
@@ -62,3 +64,25 @@ def box_depth(points: torch.Tensor, center: torch.Tensor, quat: torch.Tensor, ha
 def heightfield_depth(points: torch.Tensor, ground: torch.Tensor) -> torch.Tensor:
     """Depth (N, P) [m] of points (N, P, 3) below the ground ``ground`` (N, P) [m] under them; 0 above it."""
     return (ground - points[..., 2]).clamp_min(0.0)
+
+
+def box_distance(points: torch.Tensor, center: torch.Tensor, quat: torch.Tensor, half: torch.Tensor,
+                 valid: torch.Tensor, far: float = 1.0e3) -> torch.Tensor:
+    """Signed distance (N, P) [m] of points (N, P, 3) to the nearest of each world's boxes (as ``box_depth``'s
+    arguments): the Euclidean distance to its surface outside, minus the depth inside; ``far`` with no box."""
+    n, p, k = points.shape[0], points.shape[1], center.shape[1]
+    if k == 0:
+        return points.new_full((n, p), far)
+    d = points[:, :, None, :] - center[:, None]  # (N, P, K, 3)
+    local = quat_rotate_inverse(quat[:, None].expand(n, p, k, 4).reshape(-1, 4), d.reshape(-1, 3)).view(n, p, k, 3)
+    excess = local.abs() - half[:, None]  # > 0 along the axes the point lies beyond the box
+    outside = torch.linalg.vector_norm(excess.clamp_min(0.0), dim=-1)
+    dist = outside + excess.amax(-1).clamp_max(0.0)  # the second part is minus the depth, for a point inside
+    dist = torch.where(valid[:, None], dist, torch.full_like(dist, far))
+    return dist.amin(-1)
+
+
+def clearance(points: torch.Tensor, ground: torch.Tensor, box_dist: torch.Tensor) -> torch.Tensor:
+    """Clearance (N, P) [m] of points (N, P, 3): their height above the ground ``ground`` (N, P) under them or their
+    distance ``box_dist`` (N, P) to the nearest box, whichever is less (negative inside the terrain)."""
+    return torch.minimum(points[..., 2] - ground, box_dist)

@@ -116,6 +116,14 @@ def penetration_volume(env, speed_floor: float = 1e-3) -> torch.Tensor:
     return torch.sum((env.penetration > 0.0) * (env.penetration_speed + speed_floor), dim=1)
 
 
+def trunk_clearance(env, margin: float = 0.03) -> torch.Tensor:
+    """Sum over the trunk's sample points of how much closer than ``margin`` [m] each comes to the terrain (height
+    field or box; 0 beyond ``margin``, at most ``margin`` per point) [m]: a penalty (negative weight) that grows as the
+    belly nears an edge, before the contact that ends the episode (climbing's misses at 0.45 m: the trunk on the
+    block's edge as the rear legs leave the ground). ``env.trunk_clearance`` (N, P): the points' clearance."""
+    return torch.sum((margin - env.trunk_clearance).clamp(0.0, margin), dim=1)
+
+
 def termination(env) -> torch.Tensor:
     """1 where the episode terminated (not truncated) this step."""
     return env.terminated.float()
@@ -124,5 +132,5 @@ def termination(env) -> torch.Tensor:
 REWARDS = {f.__name__: f for f in (track_lin_vel_xy, track_ang_vel_z, lin_vel_z, ang_vel_xy, flat_orientation,
                                    base_height, torques, joint_acc, action_rate, joint_pos_limits, collision,
                                    feet_air_time, feet_in_pit, stall, penetration_depth, penetration_volume,
-                                   termination)}
+                                   trunk_clearance, termination)}
 """Reward terms by config name."""
