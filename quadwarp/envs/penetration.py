@@ -47,15 +47,21 @@ def points_world(body_q: torch.Tensor, body_qd: torch.Tensor, local: torch.Tenso
     return q[..., :3] + r, torch.linalg.vector_norm(vel, dim=-1)
 
 
+def _box_local(points: torch.Tensor, center: torch.Tensor, quat: torch.Tensor) -> torch.Tensor:
+    """Points (N, P, 3) in the frames of each world's K boxes (centres (N, K, 3), quaternions (N, K, 4) xyzw):
+    (N, P, K, 3)."""
+    n, p, k = points.shape[0], points.shape[1], center.shape[1]
+    d = points[:, :, None, :] - center[:, None]
+    return quat_rotate_inverse(quat[:, None].expand(n, p, k, 4).reshape(-1, 4), d.reshape(-1, 3)).view(n, p, k, 3)
+
+
 def box_depth(points: torch.Tensor, center: torch.Tensor, quat: torch.Tensor, half: torch.Tensor,
               valid: torch.Tensor) -> torch.Tensor:
     """Depth (N, P) [m] of points (N, P, 3) inside the deepest of each world's boxes: ``center`` (N, K, 3), ``quat``
     (N, K, 4) xyzw, ``half`` (N, K, 3) half extents, ``valid`` (N, K) which slots hold a box; 0 outside all."""
-    n, p, k = points.shape[0], points.shape[1], center.shape[1]
-    if k == 0:
-        return points.new_zeros(n, p)
-    d = points[:, :, None, :] - center[:, None]  # (N, P, K, 3)
-    local = quat_rotate_inverse(quat[:, None].expand(n, p, k, 4).reshape(-1, 4), d.reshape(-1, 3)).view(n, p, k, 3)
+    if center.shape[1] == 0:
+        return points.new_zeros(points.shape[:2])
+    local = _box_local(points, center, quat)
     inside = (half[:, None] - local.abs()).amin(-1)  # distance to the nearest face, > 0 inside
     inside = torch.where(valid[:, None], inside, torch.zeros_like(inside))
     return inside.amax(-1).clamp_min(0.0)
@@ -70,12 +76,9 @@ def box_distance(points: torch.Tensor, center: torch.Tensor, quat: torch.Tensor,
                  valid: torch.Tensor, far: float = 1.0e3) -> torch.Tensor:
     """Signed distance (N, P) [m] of points (N, P, 3) to the nearest of each world's boxes (as ``box_depth``'s
     arguments): the Euclidean distance to its surface outside, minus the depth inside; ``far`` with no box."""
-    n, p, k = points.shape[0], points.shape[1], center.shape[1]
-    if k == 0:
-        return points.new_full((n, p), far)
-    d = points[:, :, None, :] - center[:, None]  # (N, P, K, 3)
-    local = quat_rotate_inverse(quat[:, None].expand(n, p, k, 4).reshape(-1, 4), d.reshape(-1, 3)).view(n, p, k, 3)
-    excess = local.abs() - half[:, None]  # > 0 along the axes the point lies beyond the box
+    if center.shape[1] == 0:
+        return points.new_full(points.shape[:2], far)
+    excess = _box_local(points, center, quat).abs() - half[:, None]  # > 0 along the axes the point lies beyond the box
     outside = torch.linalg.vector_norm(excess.clamp_min(0.0), dim=-1)
     dist = outside + excess.amax(-1).clamp_max(0.0)  # the second part is minus the depth, for a point inside
     dist = torch.where(valid[:, None], dist, torch.full_like(dist, far))
