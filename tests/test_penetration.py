@@ -57,16 +57,19 @@ def test_hand_worked_depths():
 
 
 @pytest.mark.parametrize("device", DEVICES)
-def test_box_depth_matches_the_reference(device):
+@pytest.mark.parametrize("name", ["box_depth", "box_distance"])
+def test_box_functions_match_their_references(device, name):
+    fn, ref = getattr(P, name), {"box_depth": box_depth_reference, "box_distance": box_distance_reference}[name]
     rng = np.random.default_rng(0)
     n, p, k = 4, 9, 3
     points = rng.uniform(-1, 1, (n, p, 3))
     center, half = rng.uniform(-0.5, 0.5, (n, k, 3)), rng.uniform(0.1, 0.8, (n, k, 3))
     quat, valid = unit_quats(rng, (n, k)), rng.uniform(size=(n, k)) < 0.8
-    want = box_depth_reference(points, center, quat, half, valid)
-    assert (want > 0).sum() > 5  # the draw puts points inside boxes
+    want = ref(points, center, quat, half, valid)
+    inside = want > 0 if name == "box_depth" else want < 0
+    assert inside.sum() > 5 and (~inside).sum() > 5  # the draw puts points inside boxes and outside
     t = lambda a: torch.tensor(a, dtype=torch.float32, device=device)  # noqa: E731
-    got = P.box_depth(t(points), t(center), t(quat), t(half), torch.tensor(valid, device=device))
+    got = fn(t(points), t(center), t(quat), t(half), torch.tensor(valid, device=device))
     np.testing.assert_allclose(got.cpu().numpy(), want, atol=1e-5)
 
 
@@ -86,27 +89,36 @@ def test_points_world_matches_the_reference(device):
     np.testing.assert_allclose(v.cpu().numpy(), want_v, atol=1e-5)
 
 
+def _block_env(over, spawn_x, pose):
+    """A 2-world climb env on a 0.45 m height-field block from x = 0.3 m, the robots reset to ``pose`` (2, 4):
+    x, y, z, yaw (a spawn stands on the highest ground under its footprint: this puts a base where the test says)."""
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.train import resolve
+    from quadwarp.terrain.scene import HeightField, Scene
+
+    h = np.zeros((61, 41), np.float32)
+    h[33:, :] = 0.45  # height field origin at x = -3 m
+    scene = Scene(HeightField((-3.0, -2.0), 0.1, h))
+    spawn = np.array([[x, 0.0, 0.0] for x in spawn_x])
+    env = LocomotionEnv(resolve(CLIMB, over, device="cpu").env, scene=scene, spawn_poses=spawn)
+    env.reset()
+    env.sim.reset_worlds(torch.tensor([False, True]), torch.tensor(pose), env.default_joint_pos.expand(2, -1))
+    env._refresh_state()
+    return env, scene
+
+
 @pytest.mark.slow
 def test_soft_trunk_env_measures_the_trunk_inside_a_block_and_eval_makes_it_hard():
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.envs.rewards import penetration_depth, penetration_volume
     from quadwarp.eval.skills import eval_config
     from quadwarp.learn.train import resolve
-    from quadwarp.terrain.scene import HeightField, Scene
 
-    h = np.zeros((61, 41), np.float32)
-    h[33:, :] = 0.45  # a 0.45 m block from x = 0.3 m on (height field origin at x = -3 m)
-    scene = Scene(HeightField((-3.0, -2.0), 0.1, h))
     over = ["env.num_envs=2", "env.domain_rand.enabled=false", "env.sim.boxes_per_world=0",
             "env.sim.penetrable_bodies=[base]", "env.rewards.penetration_depth.weight=-1.0",
             "env.rewards.penetration_volume.weight=-0.1"]
-    cfg = resolve(CLIMB, over, device="cpu")
-    spawn = np.array([[-1.0, 0.0, 0.0], [0.2, 0.0, 0.0]])  # world 1's trunk front (+0.19 m, head +0.34 m) in the face
-    env = LocomotionEnv(cfg.env, scene=scene, spawn_poses=spawn)
-    env.reset()  # spawns stand on the highest ground under the footprint: put world 1 back down on the floor
-    pose = torch.tensor([[-1.0, 0.0, 0.33, 0.0], [0.2, 0.0, 0.33, 0.0]])
-    env.sim.reset_worlds(torch.tensor([False, True]), pose, env.default_joint_pos.expand(2, -1))
-    env._refresh_state()
+    # world 1 back down on the floor at x = 0.2 m: its trunk front (+0.19 m, head +0.34 m) in the face
+    env, scene = _block_env(over, [-1.0, 0.2], [[-1.0, 0.0, 0.33, 0.0], [0.2, 0.0, 0.33, 0.0]])
     assert env.penetration.shape == (2, 22)  # the trunk box's 20 points, the head's cylinder and sphere
     assert float(env.penetration[0].max()) == 0.0 and float(env.penetration[1].max()) > 0.05
     inside = env.penetration[1] > 0
@@ -155,20 +167,6 @@ def test_hand_worked_box_distances_and_clearance():
     torch.testing.assert_close(got, torch.tensor([[0.1, 0.3 * 2.0 ** 0.5, -0.2]]))
 
 
-@pytest.mark.parametrize("device", DEVICES)
-def test_box_distance_matches_the_reference(device):
-    rng = np.random.default_rng(2)
-    n, p, k = 4, 9, 3
-    points = rng.uniform(-1.0, 1.0, (n, p, 3))
-    center, half = rng.uniform(-0.5, 0.5, (n, k, 3)), rng.uniform(0.1, 0.8, (n, k, 3))
-    quat, valid = unit_quats(rng, (n, k)), rng.uniform(size=(n, k)) < 0.8
-    want = box_distance_reference(points, center, quat, half, valid)
-    assert (want < 0).sum() > 3 and (want > 0).sum() > 3  # points inside and outside
-    t = lambda a: torch.tensor(a, dtype=torch.float32, device=device)  # noqa: E731
-    got = P.box_distance(t(points), t(center), t(quat), t(half), torch.tensor(valid, device=device))
-    np.testing.assert_allclose(got.cpu().numpy(), want, atol=1e-5)
-
-
 def test_trunk_clearance_reward_counts_the_shortfall_under_the_margin():
     from types import SimpleNamespace
 
@@ -182,20 +180,11 @@ def test_trunk_clearance_reward_counts_the_shortfall_under_the_margin():
 def test_trunk_clearance_env_sees_the_belly_near_a_block_edge():
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.train import resolve
-    from quadwarp.terrain.scene import HeightField, Scene
 
-    h = np.zeros((61, 41), np.float32)
-    h[33:, :] = 0.45  # a 0.45 m block from x = 0.3 m on (height field origin at x = -3 m)
-    scene = Scene(HeightField((-3.0, -2.0), 0.1, h))
     over = ["env.num_envs=2", "env.domain_rand.enabled=false", "env.sim.boxes_per_world=0",
             "env.rewards.trunk_clearance.weight=-10.0"]
-    env = LocomotionEnv(resolve(CLIMB, over, device="cpu").env, scene=scene,
-                        spawn_poses=np.array([[-1.0, 0.0, 0.0], [0.1, 0.0, 0.0]]))
-    env.reset()
     # world 1 just before the face, its base at the block's top: the trunk's front half over the edge, low
-    pose = torch.tensor([[-1.0, 0.0, 0.33, 0.0], [0.1, 0.0, 0.47, 0.0]])
-    env.sim.reset_worlds(torch.tensor([False, True]), pose, env.default_joint_pos.expand(2, -1))
-    env._refresh_state()
+    env, scene = _block_env(over, [-1.0, 0.1], [[-1.0, 0.0, 0.33, 0.0], [0.1, 0.0, 0.47, 0.0]])
     assert env.trunk_clearance.shape == (2, 22)  # the trunk box's 20 points, the head's cylinder and sphere
     c0 = env.trunk_clearance[0]
     assert float(c0.min()) > 0.2  # standing on the floor: the belly ~0.27 m up
