@@ -87,7 +87,7 @@ class RewardsConfig:
     """Penetrable bodies' depth in the terrain times (speed + floor) (``sim.penetrable_bodies``); off by default."""
     penetration_volume: RewardTerm = _term(0.0, speed_floor=1e-3)
     """Penetrable bodies' points inside the terrain times (speed + floor); off by default."""
-    trunk_clearance: RewardTerm = _term(0.0, margin=0.03)
+    trunk_clearance: RewardTerm = _term(0.0, margin=0.1)
     """The trunk's sample points closer than ``margin`` to the terrain, summed shortfall; off by default."""
     termination: RewardTerm = _term(0.0)
     """Penalty on terminated (not truncated) episodes."""

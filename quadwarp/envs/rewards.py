@@ -116,7 +116,7 @@ def penetration_volume(env, speed_floor: float = 1e-3) -> torch.Tensor:
     return torch.sum((env.penetration > 0.0) * (env.penetration_speed + speed_floor), dim=1)
 
 
-def trunk_clearance(env, margin: float = 0.03) -> torch.Tensor:
+def trunk_clearance(env, margin: float = 0.1) -> torch.Tensor:
     """Sum over the trunk's sample points of how much closer than ``margin`` [m] each comes to the terrain (height
     field or box; 0 beyond ``margin``, at most ``margin`` per point) [m]: a penalty (negative weight) that grows as the
     belly nears an edge, before the contact that ends the episode (climbing's misses at 0.45 m: the trunk on the

@@ -313,7 +313,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it; ``contacts_fail=False`` is
     :func:`eval_config`'s diagnosis (no contact ends a trial), ``block_boxes`` :func:`skill_scene`'s (the climb
     blocks as boxes); ``on_step(env, script)``, for diagnoses, sees each policy step's state after the script's
-    update (``experiments/diverged_trials.py``).
+    update (``experiments/trial_diagnosis.py``).
 
     The env is the run's (its config.yaml, else the defaults) on the :func:`skill_scene` of the selected lanes, with
     fixed spawns ``SPAWN_GAP_M`` before each obstacle (seeded y jitter +-0.1 m, yaw +-0.05 rad), commands set from

@@ -1,15 +1,18 @@
-"""What the trials of ``quadwarp eval skills`` that end "diverged" (runaway or non-finite physics) went through: the
-same lanes, draws and policy as the evaluation, with MuJoCo Warp's per-world overflow flags (``Data.overflow``:
-constraint rows past ``njmax``, contacts past ``nconmax``, a height-field pair past its 50 prisms, CCD) cleared and
-read at every policy step, beside each world's constraint rows, base speed and fastest joint.
+"""What the trials of ``quadwarp eval skills`` went through, by outcome, and what those that end "diverged" (runaway
+or non-finite physics) met: the same lanes, draws and policy as the evaluation, with MuJoCo Warp's per-world overflow
+flags (``Data.overflow``: constraint rows past ``njmax``, contacts past ``nconmax``, a height-field pair past its 50
+prisms, CCD) cleared and read at every policy step, beside each world's constraint rows, base speed, fastest joint
+and the trunk's clearance from the terrain.
 
-    python experiments/diverged_trials.py [--checkpoint checkpoints/climb/policy.pt] [--skill climb]
-        [--params 0.45] [--trials 100] [--seed 0] [--time-limit 10] [--last 5] [--watch W ...] [--block-boxes] [--device cpu]
+    python experiments/trial_diagnosis.py [--checkpoint checkpoints/climb/policy.pt] [--skill climb]
+        [--params 0.45] [--trials 100] [--seed 0] [--time-limit 10] [--last 5] [--watch W ...] [--block-boxes] [--margin 0.1] [--device cpu]
         [--out FILE.json] [KEY=VALUE ...]
 
 Prints JSON: the evaluation's outcome counts; for every live policy step, the share with each overflow flag, apart
 for the worlds that diverged and the others; per trial outcome, how many worlds and steps had a contact deeper than
-``DEEP_M``, and which robot shapes were in contact at the trials' last step; for each diverged world, its last ``--last`` steps (base height above the ground and pitch, base speed,
+``DEEP_M``, which robot shapes were in contact at the trials' last step, and the ``trunk_clearance`` reward's
+value at ``--margin`` (its mean over the live steps and over each trial's last ``LAST_S``: what the term would
+charge, and how much more before a trunk contact than in a success); for each diverged world, its last ``--last`` steps (base height above the ground and pitch, base speed,
 fastest joint and its speed, constraint rows, overflow flags, robot shapes in contact) and, for the ``--watch``
 worlds, each contact of those steps (the pair, its distance, its height). World w is trial w % trials of parameter
 w // trials.
@@ -30,6 +33,9 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 
+LAST_S = 0.5
+"""The end of a trial that ``clearance_by_outcome`` also averages over [s]."""
+
 DEEP_M = 0.05
 """A contact this deep [m] is no resting contact (the feet's spheres have radius 0.022 m, the trunk is 0.11 m high)."""
 
@@ -38,22 +44,25 @@ class StepLog:
     """Per policy step and world: overflow bits, constraint rows, base speed, fastest joint, live flag, and the
     first step each world diverged at (the step's ``on_step`` of :func:`evaluate_skills`)."""
 
-    def __init__(self, watch: tuple[int, ...] = (), keep: int = 6) -> None:
-        self.watch, self.keep = set(watch), keep
+    def __init__(self, watch: tuple[int, ...] = (), keep: int = 6, margin: float = 0.1) -> None:
+        self.watch, self.keep, self.margin = set(watch), keep, margin
         self.watched: dict[int, list[list[dict]]] = {w: [] for w in watch}
         """For each watched world, its contacts of the last ``keep`` steps (the step's last physics substep)."""
         self.rows: dict[str, list[np.ndarray]] = {k: [] for k in
                                                   ("overflow", "nefc", "speed", "qd_max", "qd_arg", "height",
-                                                   "pitch", "live", "deep")}
+                                                   "pitch", "live", "deep", "shortfall")}
         self.contacts: list[np.ndarray] = []
         self.diverged_at: np.ndarray | None = None
         self.shape_names: list[str] = []
         self.joint_names: list[str] = []
         self.prev_done: torch.Tensor | None = None
         self.script = None
+        self.dt = 0.02
 
     def __call__(self, env, script) -> None:
         import warp as wp
+
+        from quadwarp.envs.rewards import trunk_clearance
 
         d = env.sim.solver.mjw_data
         overflow = wp.to_torch(d.overflow)
@@ -73,9 +82,11 @@ class StepLog:
         self.rows["height"].append(env.base_height.cpu().numpy().copy())
         self.rows["pitch"].append(torch.rad2deg(torch.atan2(g[:, 0], -g[:, 2])).cpu().numpy())
         self.rows["live"].append(live)
+        self.rows["shortfall"].append(trunk_clearance(env, self.margin).cpu().numpy())
         self.contacts.append((env.contact_force_norm > 1.0).cpu().numpy())
         if self.diverged_at is None:
             self.diverged_at = np.full(n, -1)
+            self.dt = env.step_dt
             self.shape_names = list(env.sim.shape_names[:env.sim.shapes_per_world])
             self.joint_names = [j.removesuffix("_joint") for j in env.sim.spec.joint_names]
         newly = (env.diverged & live_t).cpu().numpy() & (self.diverged_at < 0)  # a trial's end, not after it
@@ -116,6 +127,23 @@ class StepLog:
                 rows.append({"pair": pair, "dist_m": round(float(dist[k]), 4), "z_m": round(float(pos[k][2]), 3)})
             steps.append(rows)
             del steps[:-self.keep]
+
+
+def clearance_by_outcome(shortfall: np.ndarray, live: np.ndarray, outcomes: list[str],
+                         last_steps: int) -> dict[str, dict[str, float]]:
+    """Per trial outcome: the ``trunk_clearance`` value (N per step, ``shortfall`` (steps, N)) averaged over the live
+    steps, the share of those where it is not 0, and its mean over each trial's last ``last_steps`` live steps."""
+    out = {}
+    oc = np.array(outcomes)
+    end = live.shape[0] - 1 - np.argmax(live[::-1], axis=0)  # (N,) last live step of each world
+    for o in sorted(set(outcomes)):
+        w = np.nonzero(oc == o)[0]
+        vals = shortfall[:, w][live[:, w]]
+        tail = [shortfall[max(0, end[i] - last_steps + 1):end[i] + 1, i].mean() for i in w]
+        out[o] = {"worlds": len(w), "mean": round(float(vals.mean()), 5) if len(vals) else 0.0,
+                  "steps_nonzero": round(float((vals > 0).mean()), 4) if len(vals) else 0.0,
+                  "mean_at_end": round(float(np.mean(tail)), 5)}
+    return out
 
 
 def deep_by_outcome(deep: np.ndarray, live: np.ndarray, outcomes: list[str]) -> dict[str, dict[str, float]]:
@@ -166,20 +194,26 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--watch", type=int, nargs="*", default=[],
                     help="worlds whose contacts (pair, distance, height) to show for the last steps")
     ap.add_argument("--block-boxes", action="store_true", help="climb blocks as boxes (eval skills --block-boxes)")
+    ap.add_argument("--margin", type=float, default=0.1,
+                    help="the trunk_clearance reward's margin to report it at [m] (default: 0.1)")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--out", default=None, help="also write the JSON here")
     ap.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
     args = ap.parse_args(argv)
     if args.trials < 1 or args.last < 1:
         ap.error("--trials and --last must be at least 1")
+    if args.margin <= 0:
+        ap.error("--margin must be > 0")
     worlds = args.trials * len(args.params)
     if any(not 0 <= w < worlds for w in args.watch):
         ap.error(f"--watch: worlds are 0-{worlds - 1} ({args.trials} trials x {len(args.params)} parameters)")
 
-    log = StepLog(tuple(args.watch), args.last + 1)
+    log = StepLog(tuple(args.watch), args.last + 1, args.margin)
+    # the env measures the trunk's clearance only with the term on; a reward weight changes no trial
+    over = ["env.rewards.trunk_clearance.weight=-1.0"] + list(args.overrides)
     res = evaluate_skills(args.checkpoint, [args.skill], trials=args.trials, device=args.device, seed=args.seed,
                           params={args.skill: args.params}, time_limit_s=args.time_limit,
-                          overrides=args.overrides, block_boxes=args.block_boxes, on_step=log)
+                          overrides=over, block_boxes=args.block_boxes, on_step=log)
     rows = {k: np.stack(v) for k, v in log.rows.items()}  # (steps, N)
     contacts = np.stack(log.contacts)  # (steps, N, shapes)
     div_at = log.diverged_at
@@ -224,6 +258,9 @@ def main(argv: list[str] | None = None) -> dict:
            "overflow_share": {"diverged_worlds": share(div), "other_worlds": share(~div)},
            "deep_contacts": deep_by_outcome(rows["deep"], live, log.outcomes()),
            "contacts_at_end": contacts_at_end(contacts, live, log.outcomes(), shape_names),
+           "trunk_clearance": {"margin_m": args.margin, "last_s": LAST_S,
+                               "by_outcome": clearance_by_outcome(rows["shortfall"], live, log.outcomes(),
+                                                                  max(1, round(LAST_S / log.dt)))},
            "diverged": worlds}
     text = json.dumps(out, indent=1)
     print(text)

@@ -1,4 +1,4 @@
-"""experiments/diverged_trials.py: its pure parts, and end to end on the CPU with 2 robots (Newton worlds: slow)."""
+"""experiments/trial_diagnosis.py: its pure parts, and end to end on the CPU with 2 robots (Newton worlds: slow)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 
 @pytest.fixture
 def m(experiment):
-    return experiment("diverged_trials")
+    return experiment("trial_diagnosis")
 
 
 def test_deep_by_outcome_counts_live_steps_only(m):
@@ -28,6 +28,16 @@ def test_contacts_at_end_reads_each_world_at_its_last_live_step(m):
     live = np.array([[True, True], [True, True], [False, True]])
     out = m.contacts_at_end(contacts, live, ["terminated (trunk contact)", "success"], ["trunk", "head"])
     assert out == {"terminated (trunk contact)": {"trunk": 1}, "success": {"head": 1}}
+
+
+def test_clearance_by_outcome_averages_live_steps_and_each_trial_end(m):
+    short = np.array([[0.0, 0.1], [0.2, 0.0], [0.4, 0.3]])  # (steps, worlds)
+    live = np.array([[True, True], [True, True], [False, True]])
+    out = m.clearance_by_outcome(short, live, ["terminated (trunk contact)", "success"], last_steps=2)
+    # world 0 lives steps 0-1 (its step 2 is after its end), world 1 all three
+    assert out["terminated (trunk contact)"] == {"worlds": 1, "mean": 0.1, "steps_nonzero": 0.5, "mean_at_end": 0.1}
+    assert out["success"] == {"worlds": 1, "mean": round(0.4 / 3, 5), "steps_nonzero": round(2 / 3, 4),
+                              "mean_at_end": 0.15}
 
 
 def test_watch_outside_the_worlds_is_an_error(m, capsys):
@@ -58,3 +68,5 @@ def test_diverged_trials_reports_each_diverged_world(m, tmp_path):
     assert r["overflow_share"]["other_worlds"]["steps"] == 0
     assert sum(v["worlds"] for v in r["deep_contacts"].values()) == 2
     assert set(r["contacts_at_end"]) == {"diverged"}
+    tc = r["trunk_clearance"]  # standing at the spawn: the belly far above the 0.1 m margin
+    assert tc["margin_m"] == 0.1 and tc["by_outcome"]["diverged"]["mean"] == 0.0
