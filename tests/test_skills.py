@@ -281,6 +281,8 @@ def test_eval_cli_parses():
     assert not args.contacts_allowed
     assert build_parser().parse_args(["eval", "skills", "runs/x", "--contacts-allowed"]).contacts_allowed
     assert not args.block_boxes and build_parser().parse_args(["eval", "skills", "x", "--block-boxes"]).block_boxes
+    assert args.resolution is None
+    assert build_parser().parse_args(["eval", "skills", "x", "--resolution", "0.1"]).resolution == 0.1
     with pytest.raises(SystemExit):
         build_parser().parse_args(["eval", "skills", "runs/x", "--skill", "swim"])
 
@@ -346,6 +348,9 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert not result["block_boxes"]
     S.write_report({**result, "block_boxes": True}, tmp_path / "boxes")  # --block-boxes says so
     assert "Diagnosis, not the protocol (`--block-boxes`)" in (tmp_path / "boxes" / "skills.md").read_text()
+    assert result["resolution_m"] == S.RESOLUTION_M and "`--resolution`" not in (out / "skills.md").read_text()
+    S.write_report({**result, "resolution_m": 0.1}, tmp_path / "coarse")  # --resolution says so
+    assert "sampled every 0.1 m, not 0.05 m" in (tmp_path / "coarse" / "skills.md").read_text()
     assert result["host"]["packages"]["warp-lang"] == wp.config.version and result["host"]["card"] is None
     assert f"warp-lang {wp.config.version}" in (out / "skills.md").read_text()
     assert (out / "skills.png").read_bytes()[:4] == b"\x89PNG"

@@ -47,6 +47,9 @@ def register(sub) -> None:
     s.add_argument("--block-boxes", action="store_true",
                    help="diagnosis, not the protocol: each climb block a box in the physics (vertical faces), not "
                         "height-field samples (whose face rises across one 5 cm sample)")
+    s.add_argument("--resolution", type=positive_float, default=None, metavar="M",
+                   help="diagnosis, not the protocol: the test scene's height-field sample [m] (default: 0.05; a "
+                        "block's face rises across one sample)")
     s.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda:0 if present, else cpu)")
     s.add_argument("--out", default=None, metavar="DIR",
                    help="report folder (default: <run>/eval_skills, or next to the checkpoint)")
@@ -95,7 +98,8 @@ def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     params = {s: list(args.params) for s in skills} if args.params else None
     result = evaluate_skills(ckpt, skills, args.trials, args.device, args.seed, args.speed, args.time_limit,
                              params, not args.no_domain_rand, args.overrides, args.record,
-                             contacts_fail=not args.contacts_allowed, block_boxes=args.block_boxes)
+                             contacts_fail=not args.contacts_allowed, block_boxes=args.block_boxes,
+                             resolution=args.resolution)
     result["report"] = {k: str(v) for k, v in write_report(result, _report_dir(args, ckpt, "eval_skills")).items()}
     print(json.dumps(result))
     return 0

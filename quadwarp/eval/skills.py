@@ -307,13 +307,14 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                     seed: int = 0, speed: float = 0.9, time_limit_s: float = 10.0,
                     params: dict[str, list[float]] | None = None, domain_rand: bool = True,
                     overrides: list[str] | None = None, record: str | Path | None = None,
-                    contacts_fail: bool = True, block_boxes: bool = False,
+                    contacts_fail: bool = True, block_boxes: bool = False, resolution: float | None = None,
                     on_step: Callable[[Any, ScriptedCommands], None] | None = None) -> dict[str, Any]:
     """Run ``trials`` worlds per (skill, parameter) at once in one env; returns the results as JSON-ready dict.
-    ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it; ``contacts_fail=False`` is
-    :func:`eval_config`'s diagnosis (no contact ends a trial), ``block_boxes`` :func:`skill_scene`'s (the climb
-    blocks as boxes); ``on_step(env, script)``, for diagnoses, sees each policy step's state after the script's
-    update (``experiments/trial_diagnosis.py``).
+    ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it. Diagnoses, not the protocol:
+    ``contacts_fail=False`` (:func:`eval_config`'s: no contact ends a trial), ``block_boxes`` and ``resolution``
+    (:func:`skill_scene`'s: the climb blocks as boxes; the height-field sample, ``RESOLUTION_M`` when None), and
+    ``on_step(env, script)``, which sees each policy step's state after the script's update
+    (``experiments/trial_diagnosis.py``).
 
     The env is the run's (its config.yaml, else the defaults) on the :func:`skill_scene` of the selected lanes, with
     fixed spawns ``SPAWN_GAP_M`` before each obstacle (seeded y jitter +-0.1 m, yaw +-0.05 rad), commands set from
@@ -327,7 +328,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
     lanes_spec = [(s, float(p)) for s in skills for p in (params or {}).get(s, PARAMS[s])]
-    scene = skill_scene(lanes_spec, seed, block_boxes=block_boxes)
+    scene = skill_scene(lanes_spec, seed, RESOLUTION_M if resolution is None else resolution, block_boxes=block_boxes)
     lanes = scene_lanes(scene)
     world_lane = np.repeat(np.arange(len(lanes)), trials)
     n = len(world_lane)
@@ -393,6 +394,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
             "contacts_fail": bool(contacts_fail), "block_boxes": bool(block_boxes),
+            "resolution_m": float(scene.heightfield.resolution),
             "boxes_in_physics": _boxes_in_physics(env), "policy_steps": script.step,
             "build_s": round(t_build, 2), "rollout_s": round(time.perf_counter() - t0 - t_build, 2),
             "host": host_info(str(env.device)), "overrides": list(overrides or []), "skills": results,
@@ -481,6 +483,9 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     if not result.get("contacts_fail", True):
         lines += ["Diagnosis, not the protocol (`--contacts-allowed`): no contact ends a trial; falls, tilts, leaving "
                   "the lane and the time limit still do.", ""]
+    if result.get("resolution_m", RESOLUTION_M) != RESOLUTION_M:
+        lines += [f"Diagnosis, not the protocol (`--resolution`): the test scene's height field is sampled every "
+                  f"{result['resolution_m']:g} m, not {RESOLUTION_M:g} m.", ""]
     if result.get("block_boxes", False):
         lines += ["Diagnosis, not the protocol (`--block-boxes`): each climb block is a box in the physics, its faces "
                   "vertical (the protocol's height-field block rises across one sample).", ""]
