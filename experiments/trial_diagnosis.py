@@ -5,17 +5,17 @@ prisms, CCD) cleared and read at every policy step, beside each world's constrai
 and the trunk's clearance from the terrain.
 
     python experiments/trial_diagnosis.py [--checkpoint checkpoints/climb/policy.pt] [--skill climb]
-        [--params 0.45] [--trials 100] [--seed 0] [--time-limit 10] [--last 5] [--watch W ...] [--block-boxes] [--margin 0.1] [--device cpu]
-        [--out FILE.json] [KEY=VALUE ...]
+        [--params 0.45] [--trials 100] [--seed 0] [--time-limit 10] [--last 5] [--watch W ...] [--block-boxes]
+        [--margin 0.1] [--device cpu] [--out FILE.json] [KEY=VALUE ...]
 
 Prints JSON: the evaluation's outcome counts; for every live policy step, the share with each overflow flag, apart
 for the worlds that diverged and the others; per trial outcome, how many worlds and steps had a contact deeper than
-``DEEP_M``, which robot shapes were in contact at the trials' last step, and the ``trunk_clearance`` reward's
-value at ``--margin`` (its mean over the live steps and over each trial's last ``LAST_S``: what the term would
-charge, and how much more before a trunk contact than in a success); for each diverged world, its last ``--last`` steps (base height above the ground and pitch, base speed,
-fastest joint and its speed, constraint rows, overflow flags, robot shapes in contact) and, for the ``--watch``
-worlds, each contact of those steps (the pair, its distance, its height). World w is trial w % trials of parameter
-w // trials.
+``DEEP_M``, which robot shapes were in contact at the trials' last step, and the ``trunk_clearance`` reward's value
+at ``--margin`` (its mean over the live steps and over each trial's last ``LAST_S``: what the term would charge, and
+how much more before a trunk contact than in a success); for each diverged world, its last ``--last`` steps (base
+height above the ground and pitch, base speed, fastest joint and its speed, constraint rows, overflow flags, robot
+shapes in contact) and, for the ``--watch`` worlds, each contact of those steps (the pair, its distance, its height).
+World w is trial w % trials of parameter w // trials.
 """
 
 from __future__ import annotations
@@ -92,11 +92,11 @@ class StepLog:
         newly = (env.diverged & live_t).cpu().numpy() & (self.diverged_at < 0)  # a trial's end, not after it
         self.diverged_at[newly] = len(self.rows["live"]) - 1
         self.script = script
-        nacon = int(d.nacon.numpy()[0])
-        deep = d.contact.dist.numpy()[:nacon] < -DEEP_M
-        self.rows["deep"].append(np.bincount(d.contact.worldid.numpy()[:nacon][deep], minlength=n)[:n])
+        nacon = int(d.nacon.numpy()[0])  # the step's contacts, read once
+        world, dist = d.contact.worldid.numpy()[:nacon], d.contact.dist.numpy()[:nacon]
+        self.rows["deep"].append(np.bincount(world[dist < -DEEP_M], minlength=n)[:n])
         if self.watch:
-            self._contacts(env, d)
+            self._contacts(env, d, world, dist)
         overflow.zero_()  # the flags accumulate; each step reads its own
 
     def outcomes(self) -> list[str]:
@@ -104,15 +104,12 @@ class StepLog:
         sc = self.script
         return ["success" if bool(ok) else (r or "timeout") for ok, r in zip(sc.success.tolist(), sc.reason)]
 
-    def _contacts(self, env, d) -> None:
+    def _contacts(self, env, d, world: np.ndarray, dist: np.ndarray) -> None:
+        """The watched worlds' contacts this step (``world``, ``dist``: the step's contacts' worlds and distances)."""
         sim = env.sim
-        nacon = int(d.nacon.numpy()[0])
-        world = d.contact.worldid.numpy()[:nacon]
-        geom = d.contact.geom.numpy()[:nacon]
-        dist = d.contact.dist.numpy()[:nacon]
-        pos = d.contact.pos.numpy()[:nacon]
+        geom, pos = d.contact.geom.numpy()[:len(world)], d.contact.pos.numpy()[:len(world)]
         to_shape = sim.solver.mjc_geom_to_newton_shape.numpy()
-        names = list(sim.shape_names[:sim.shapes_per_world])
+        names = self.shape_names
         now = len(self.rows["live"]) - 1
         for w, steps in self.watched.items():
             if 0 <= self.diverged_at[w] < now:  # kept as they were when its trial diverged
@@ -129,13 +126,18 @@ class StepLog:
             del steps[:-self.keep]
 
 
+def last_live_step(live: np.ndarray) -> np.ndarray:
+    """(N,) the last step on which each world's trial was live (``live`` (steps, N) bool): where it ended."""
+    return live.shape[0] - 1 - np.argmax(live[::-1], axis=0)
+
+
 def clearance_by_outcome(shortfall: np.ndarray, live: np.ndarray, outcomes: list[str],
                          last_steps: int) -> dict[str, dict[str, float]]:
     """Per trial outcome: the ``trunk_clearance`` value (N per step, ``shortfall`` (steps, N)) averaged over the live
     steps, the share of those where it is not 0, and its mean over each trial's last ``last_steps`` live steps."""
     out = {}
     oc = np.array(outcomes)
-    end = live.shape[0] - 1 - np.argmax(live[::-1], axis=0)  # (N,) last live step of each world
+    end = last_live_step(live)
     for o in sorted(set(outcomes)):
         w = np.nonzero(oc == o)[0]
         vals = shortfall[:, w][live[:, w]]
@@ -164,8 +166,7 @@ def contacts_at_end(contacts: np.ndarray, live: np.ndarray, outcomes: list[str],
                     names: list[str]) -> dict[str, dict[str, int]]:
     """Per trial outcome: how many of its worlds had each robot shape in contact (> 1 N) at their trial's last live
     step (a failed trial's terminating step): which shape a "trunk contact" was, the trunk box or the head's."""
-    last = live.shape[0] - 1 - np.argmax(live[::-1], axis=0)  # (N,) last live step of each world
-    at_end = contacts[last, np.arange(live.shape[1])]  # (N, shapes)
+    at_end = contacts[last_live_step(live), np.arange(live.shape[1])]  # (N, shapes)
     out: dict[str, dict[str, int]] = {}
     for o in sorted(set(outcomes)):
         w = np.array(outcomes) == o
@@ -219,6 +220,7 @@ def main(argv: list[str] | None = None) -> dict:
     div_at = log.diverged_at
     shape_names, joint_names = log.shape_names, log.joint_names
     live = rows["live"].astype(bool)
+    outcomes = log.outcomes()
     div = div_at >= 0
     from mujoco_warp import OverflowType
 
@@ -253,13 +255,14 @@ def main(argv: list[str] | None = None) -> dict:
             entry["contacts_last_steps"] = log.watched[int(w)]
         worlds.append(entry)
     out = {"checkpoint": args.checkpoint, "skill": args.skill, "params": args.params, "trials": args.trials,
-           "seed": args.seed, "block_boxes": args.block_boxes, "outcomes": {f"{r['param']:.2f}": {"successes": r["successes"], **r["failures"]}
-                                           for r in res["skills"][args.skill]["results"]},
+           "seed": args.seed, "block_boxes": args.block_boxes,
+           "outcomes": {f"{r['param']:.2f}": {"successes": r["successes"], **r["failures"]}
+                        for r in res["skills"][args.skill]["results"]},
            "overflow_share": {"diverged_worlds": share(div), "other_worlds": share(~div)},
-           "deep_contacts": deep_by_outcome(rows["deep"], live, log.outcomes()),
-           "contacts_at_end": contacts_at_end(contacts, live, log.outcomes(), shape_names),
+           "deep_contacts": deep_by_outcome(rows["deep"], live, outcomes),
+           "contacts_at_end": contacts_at_end(contacts, live, outcomes, shape_names),
            "trunk_clearance": {"margin_m": args.margin, "last_s": LAST_S,
-                               "by_outcome": clearance_by_outcome(rows["shortfall"], live, log.outcomes(),
+                               "by_outcome": clearance_by_outcome(rows["shortfall"], live, outcomes,
                                                                   max(1, round(LAST_S / log.dt)))},
            "diverged": worlds}
     text = json.dumps(out, indent=1)

@@ -162,9 +162,8 @@ class LocomotionEnv(EnvBase):
         self.penetration, self.penetration_speed = z(n, len(self._pen_body)), z(n, len(self._pen_body))
         """Depth [m] in the terrain and speed [m/s] of the penetrable bodies' sample points (``sim.penetrable_bodies``;
         none: 0 columns). Shape: (N, P)."""
-        self._trunk_local, self._trunk_body = self._shape_points(sim, sim.body_shape_indices([sim.spec.base_body])
-                                                                 if self.reward_terms["trunk_clearance"].weight
-                                                                 != 0.0 else [])
+        trunk = sim.body_shape_indices([sim.spec.base_body]) if self.reward_terms["trunk_clearance"].weight else []
+        self._trunk_local, self._trunk_body = self._shape_points(sim, trunk)
         self.trunk_clearance = z(n, len(self._trunk_body))
         """Clearance [m] of the trunk's sample points from the terrain (height field or box), with the
         ``trunk_clearance`` reward on (else 0 columns). Shape: (N, P)."""
