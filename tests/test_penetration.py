@@ -193,5 +193,6 @@ def test_trunk_clearance_env_sees_the_belly_near_a_block_edge():
 
     r = trunk_clearance(env)
     assert float(r[0]) == 0.0 and float(r[1]) > 0.03
-    off = LocomotionEnv(resolve(CLIMB, over[:3], device="cpu").env, scene=scene)
+    off = LocomotionEnv(resolve(CLIMB, [*over[:3], "env.rewards.trunk_clearance.weight=0.0"], device="cpu").env,
+                        scene=scene)
     assert off.trunk_clearance.shape == (2, 0)  # computed only with the term on

@@ -102,6 +102,10 @@ env:
       weight: 0.0
       params:
         speed_floor: 0.001
+    trunk_clearance:
+      weight: -10.0
+      params:
+        margin: 0.1
     termination:
       weight: 0.0
       params: {}
@@ -185,7 +189,7 @@ ppo:
   seed: 0
   device: cuda:0
   num_steps_per_env: 24
-  max_iterations: 10000
+  max_iterations: 14000
   save_interval: 50
   learning_rate: 0.001
   schedule: adaptive

@@ -57,6 +57,11 @@ env:
     stall: {weight: -0.6, params: {min_command: 0.2, ratio: 0.25}}   # standing when told to go nets ~-0.1/s with
                              # the yaw term: a little worse than a failed try (the episode ends at 0; 2026-12-14: the
                              # runs stopped at what they could not cross yet), not so much that ending it pays
+    trunk_clearance: {weight: -10.0, params: {margin: 0.1}}   # the trunk's points nearer the terrain than 0.1 m,
+                             # summed shortfall: 9496's 0.45 m misses were the trunk box on the block's edge (78 of
+                             # 79; 96 of 98 with --block-boxes), rear feet mostly off the ground; 0 (off) to 9496.
+                             # On from 9496 (2026-12-24f): 10400 passes 59-67/100 at 0.45 m (9496 10-18), with
+                             # --block-boxes 40-49 (9496 2-5)
     termination: {weight: 0.0}
 
   domain_rand:               # paper Table I
@@ -121,7 +126,7 @@ env:
 ppo:
   experiment_name: climb
   num_steps_per_env: 24
-  max_iterations: 10000    # a specialist continues the walking policy's count (904); the marks took more than 3000 before
+  max_iterations: 14000    # a specialist continues the walking policy's count (904); the marks took more than 3000 before
   save_interval: 50
   learning_rate: 1.0e-3
   schedule: adaptive
