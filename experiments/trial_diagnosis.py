@@ -254,8 +254,8 @@ def main(argv: list[str] | None = None) -> dict:
         if int(w) in log.watched:
             entry["contacts_last_steps"] = log.watched[int(w)]
         worlds.append(entry)
-    out = {"checkpoint": args.checkpoint, "skill": args.skill, "params": args.params, "trials": args.trials,
-           "seed": args.seed, "block_boxes": args.block_boxes,
+    out = {"checkpoint": args.checkpoint, "iteration": res["iteration"], "skill": args.skill, "params": args.params,
+           "trials": args.trials, "seed": args.seed, "block_boxes": args.block_boxes,
            "outcomes": {f"{r['param']:.2f}": {"successes": r["successes"], **r["failures"]}
                         for r in res["skills"][args.skill]["results"]},
            "overflow_share": {"diverged_worlds": share(div), "other_worlds": share(~div)},

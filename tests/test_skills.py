@@ -325,6 +325,9 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
                  "--time-limit", "0.3", "--device", "cpu", "--out", str(out), "--record", str(tmp_path / "e.npz")]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert result["worlds"] == 2 and list(result["skills"]) == ["leap"]
+    assert result["iteration"] == trainer.iteration  # the report names what it evaluated
+    head = f"checkpoint `{run / 'checkpoints' / 'latest.pt'}` (iteration {trainer.iteration}),"
+    assert head in (out / "skills.md").read_text()
     rows = result["skills"]["leap"]["results"]
     assert [r["param"] for r in rows] == [0.2, 0.45] and all(r["trials"] == 1 for r in rows)
     assert all(0.0 <= r["success_rate"] <= 1.0 for r in rows)

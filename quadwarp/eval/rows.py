@@ -57,6 +57,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from ..envs.locomotion import LocomotionEnv
+    from ..learn.checkpoint import checkpoint_iteration
     from ..learn.ppo import load_policy
     from .skills import eval_config, resolve_checkpoint
 
@@ -138,7 +139,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
                          "stopped": int((~passed & ~term_np[w]).sum()),
                          "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures,
                          "by_kind": by_kind, "curriculum": move_counts(moves_np[w], counted_np[w])})
-    return {"checkpoint": str(ckpt), "config": None if cfg_path is None else str(cfg_path), "device": str(env.device),
+    return {"checkpoint": str(ckpt), "iteration": checkpoint_iteration(ckpt), "config": None if cfg_path is None else str(cfg_path), "device": str(env.device),
             "kinds": list(cfg.env.terrain.kinds), "rows": rows,
             "per_row": per_row, "seed": seed, "commands": commands, "speed_mps": None if train else float(speed),
             "time_s": steps * env.step_dt,
@@ -149,13 +150,13 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
 
 def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     """Write rows.json, rows.md (a table) and rows.png (pass and stop rates per row) into ``out``."""
-    from .skills import failures_text, overrides_lines, start_report
+    from .skills import checkpoint_text, failures_text, overrides_lines, start_report
 
     paths = start_report(result, out, "rows")
     how = (f"the training commands and sampled actions for {result['time_s']:.1f} s (each robot's first episode)"
            if result.get("commands") == "train" else
            f"{result['speed_mps']} m/s straight ahead for {result['time_s']:.1f} s")
-    lines = ["# Curriculum rows", "", f"checkpoint `{result['checkpoint']}`, terrain {', '.join(result['kinds'])}, "
+    lines = ["# Curriculum rows", "", f"{checkpoint_text(result)}, terrain {', '.join(result['kinds'])}, "
              f"{result['per_row']} robots a row, {how}, passed = beyond {result['pass_distance_m']:.1f} m, "
              f"curriculum = the row change at the episode's end (or now), seed {result['seed']}, "
              f"device {result['device']}", "",

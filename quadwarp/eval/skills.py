@@ -323,6 +323,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from ..envs.locomotion import LocomotionEnv
+    from ..learn.checkpoint import checkpoint_iteration
     from ..learn.ppo import load_policy
 
     t0 = time.perf_counter()
@@ -391,7 +392,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "at_failure": failure_summary(end_state[w & ~success], lane.near_x),
                                  "at_obstacle": effort.summary(w),
                                  "by_factor": {f: factor_split(success[w], v[w]) for f, v in factors.items()}})
-    return {"checkpoint": str(ckpt), "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
+    return {"checkpoint": str(ckpt), "iteration": checkpoint_iteration(ckpt), "device": str(env.device), "worlds": n,
+            "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
             "contacts_fail": bool(contacts_fail), "block_boxes": bool(block_boxes),
             "resolution_m": float(scene.heightfield.resolution),
@@ -441,6 +443,12 @@ def start_report(result: dict[str, Any], out: str | Path, stem: str) -> dict[str
     return paths
 
 
+def checkpoint_text(result: dict[str, Any]) -> str:
+    """A report header's checkpoint: its path, and the iteration it was saved at where the result has one."""
+    it = result.get("iteration")
+    return f"checkpoint `{result['checkpoint']}`" + ("" if it is None else f" (iteration {it})")
+
+
 def overrides_lines(result: dict[str, Any]) -> list[str]:
     """A report header's line naming the KEY=VALUE config overrides the evaluation ran with (none: no line)."""
     keys = result.get("overrides") or []
@@ -474,7 +482,7 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     """Write skills.json, skills.md (a table per skill, then its split by randomized factor: ``factor_table``, and
     the failed trials' end state: ``failure_table``) and skills.png (success vs parameter) into ``out``."""
     paths = start_report(result, out, "skills")
-    lines = ["# Skill evaluation", "", f"checkpoint `{result['checkpoint']}`, {result['trials']} trials per "
+    lines = ["# Skill evaluation", "", f"{checkpoint_text(result)}, {result['trials']} trials per "
              f"parameter, seed {result['seed']}, {result['speed_mps']} m/s, time limit {result['time_limit_s']} s, "
              f"domain randomization {'on' if result['domain_rand'] else 'off'}, device {result['device']}", "",
              host_text(result.get("host")), "", *overrides_lines(result),

@@ -26,6 +26,13 @@ def policy_of(state: dict, curriculum: dict | None = None) -> dict:
     return policy
 
 
+def checkpoint_iteration(path) -> int | None:
+    """The training iteration a checkpoint (``policy.pt``, ``latest.pt``, ``model_<it>.pt``) was saved at, for a
+    report to name what it evaluated; None where it records none."""
+    it = torch.load(path, map_location="cpu", weights_only=True).get("iteration")
+    return None if it is None else int(it)
+
+
 def seed_everything(seed: int) -> None:
     """Seed Python's, NumPy's and torch's generators."""
     random.seed(seed)
