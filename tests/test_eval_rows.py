@@ -36,7 +36,7 @@ def test_eval_rows_cli_reports_every_row(tmp_path):
     assert (out / "rows.png").stat().st_size > 0
     assert f"newton {result['host']['packages']['newton']}," in md
     assert result["overrides"] == SMALL and f"config overrides: `{SMALL[0]}`" in md
-    it = torch.load(WALK, map_location="cpu", weights_only=True)["iteration"]  # the report names the iteration it evaluated
+    it = torch.load(WALK, map_location="cpu", weights_only=True)["iteration"]  # the report names what it evaluated
     assert result["iteration"] == it and f"(iteration {it})" in md
 
 

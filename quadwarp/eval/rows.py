@@ -139,7 +139,8 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
                          "stopped": int((~passed & ~term_np[w]).sum()),
                          "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures,
                          "by_kind": by_kind, "curriculum": move_counts(moves_np[w], counted_np[w])})
-    return {"checkpoint": str(ckpt), "iteration": checkpoint_iteration(ckpt), "config": None if cfg_path is None else str(cfg_path), "device": str(env.device),
+    return {"checkpoint": str(ckpt), "iteration": checkpoint_iteration(ckpt),
+            "config": None if cfg_path is None else str(cfg_path), "device": str(env.device),
             "kinds": list(cfg.env.terrain.kinds), "rows": rows,
             "per_row": per_row, "seed": seed, "commands": commands, "speed_mps": None if train else float(speed),
             "time_s": steps * env.step_dt,

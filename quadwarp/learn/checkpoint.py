@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,7 +27,7 @@ def policy_of(state: dict, curriculum: dict | None = None) -> dict:
     return policy
 
 
-def checkpoint_iteration(path) -> int | None:
+def checkpoint_iteration(path: str | Path) -> int | None:
     """The training iteration a checkpoint (``policy.pt``, ``latest.pt``, ``model_<it>.pt``) was saved at, for a
     report to name what it evaluated; None where it records none."""
     it = torch.load(path, map_location="cpu", weights_only=True).get("iteration")
