@@ -204,10 +204,29 @@ def test_climb_back_walks_back_after_crossing():
         x -= 1.5 / n
         s.update(torch.tensor([[x, lane.y, 0.3]]), no, no)
     assert s.success.item()
+    # how far it walked back: the crossing step is the phase's first, so its last step is the loop's next-to-last
+    assert float(s.cross_x - s.min_back_x) == pytest.approx(1.5 * (n - 1) / n, abs=1e-4)
     lane, s = _script("climb-back")  # crossed, but stood still afterwards
     for _ in range(n + 2):
         s.update(torch.tensor([[lane.far_x + 0.5, lane.y, 0.3]]), no, no)
     assert s.failed.item() and s.reason[0] == "did_not_walk_back"
+    assert float(s.cross_x - s.min_back_x) == 0.0
+    lane, s = _script("climb-back")  # not crossed: no backward phase, nothing walked back
+    s.update(torch.tensor([[lane.near_x - 1.0, lane.y, 0.3]]), no, no)
+    assert not s.crossed.item() and s.min_back_x.item() == float("inf")
+
+
+def test_back_summary_and_table():
+    assert S.back_summary(np.array([0.5, 1.1])) == {"crossed": 2, "mean_back_m": 0.8}
+    assert S.back_summary(np.zeros(0)) == {"crossed": 0, "mean_back_m": None}
+    entry = {"param_name": "block_height_m", "results": [{"param": 0.25, "trials": 4, "crossed": 2,
+                                                           "mean_back_m": 0.8},
+                                                          {"param": 0.5, "trials": 4, "crossed": 0,
+                                                           "mean_back_m": None}]}
+    lines = S.back_table(entry)
+    assert lines[2] == "| block_height_m | crossed | walked back [m] |"
+    assert lines[4:6] == ["| 0.25 | 2/4 | 0.80 |", "| 0.50 | 0/4 | - |"]
+    assert S.back_table({"param_name": "gap_width_m", "results": [{"param": 0.3, "trials": 2}]}) == []
 
 
 @pytest.mark.parametrize("name, kinds", [("crawl", ("boxes_crawl",)), ("climb", ("enclosure", "boxes_climb")),

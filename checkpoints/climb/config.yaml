@@ -150,7 +150,7 @@ env:
     rows: 10
     cols_per_kind: 10
     tile_size_m: 8.0
-    resolution: 0.1
+    resolution: 0.05
     border_m: 2.0
     seed: 0
     tile_params:

@@ -1,5 +1,5 @@
 """``quadwarp eval``: evaluate trained policies (``eval skills``: paper Tables II / III scenarios; ``eval rows``:
-the training curriculum, row by row)."""
+the training curriculum, row by row; ``eval tally``: the sums of several ``eval skills`` reports)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from .common import positive_float, positive_int
 
 
 def register(sub) -> None:
-    """Add ``eval`` with its ``skills`` and ``rows`` subcommands."""
+    """Add ``eval`` with its ``skills``, ``rows`` and ``tally`` subcommands."""
     e = sub.add_parser("eval", help="evaluate a trained policy (eval skills: crawl / climb / leap test lanes)",
                        description="Evaluate trained policies on fixed test scenes.")
     esub = e.add_subparsers(dest="eval_command", metavar="WHAT", required=True)
@@ -82,6 +82,16 @@ def register(sub) -> None:
     r.add_argument("--out", default=None, metavar="DIR",
                    help="report folder (default: <run>/eval_rows, or next to the checkpoint)")
     r.set_defaults(run=run_rows)
+    t = esub.add_parser(
+        "tally", help="sum eval skills reports per policy, test and parameter (over lane lists and seeds)",
+        description="Sum the successes and trials of eval skills reports (skills.json) per policy (its iteration), "
+                    "skill, test (the protocol, or the diagnoses a report was made with: --block-boxes, ...) and "
+                    "parameter, each report once, with the rate's 95 % interval: what a keep decision compares. "
+                    "Prints JSON.")
+    t.add_argument("reports", nargs="+", metavar="REPORT", help="report folders of eval skills --out (or skills.json)")
+    t.add_argument("--param", type=float, default=None, help="only this parameter (e.g. 0.45)")
+    t.add_argument("--md", default=None, metavar="FILE", help="also write the table as Markdown")
+    t.set_defaults(run=run_tally)
 
 
 def _report_dir(args: argparse.Namespace, ckpt: Path, name: str) -> Path:
@@ -102,6 +112,17 @@ def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
                              resolution=args.resolution)
     result["report"] = {k: str(v) for k, v in write_report(result, _report_dir(args, ckpt, "eval_skills")).items()}
     print(json.dumps(result))
+    return 0
+
+
+def run_tally(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """Sum the reports, print the JSON, write the Markdown where asked."""
+    from ..eval.tally import table, tally
+
+    rows = tally(args.reports, args.param)
+    if args.md:
+        Path(args.md).write_text(table(rows))
+    print(json.dumps(rows))
     return 0
 
 

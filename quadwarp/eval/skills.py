@@ -16,7 +16,8 @@ time limit. Terminating contacts are those of the policy's training config plus 
 so a specialist trained without contact terminations (climb.yaml) still fails a trial by landing on its belly.
 Which parameter a lane has, and where its obstacle is, is in ``scene.meta["lanes"]``. Beside the success rate,
 ``mean_reach_m`` says how far the trials got: the furthest base x minus the obstacle's near side, averaged
-(negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress, and ``by_factor``
+(negative: stopped before the obstacle), so a policy that cannot cross yet still shows progress (climb-back's
+``crossed`` and ``mean_back_m``: how many crossed and how far those walked back, ``back_summary``), and ``by_factor``
 splits the success rate at the median of each domain-randomization draw (``factor_split``): whether the failures
 are the low-friction or the high-latency trials, or spread over all; ``at_failure`` is the failed trials' median
 state at their last step (``trial_state``: base x from the near side, height, pitch, front foot, top foot), and
@@ -204,6 +205,9 @@ class ScriptedCommands:
         self.cross_x = torch.zeros(n, **f32)
         self.max_x = torch.full((n,), -math.inf, **f32)
         """Furthest base x of each world while live [m] (how far a failed trial got)."""
+        self.min_back_x = torch.full((n,), math.inf, **f32)
+        """Climb-Back: nearest base x to the lane's start while live after crossing [m]; ``cross_x`` minus it is how
+        far the trial walked back (inf: not crossed)."""
         self.time_s = torch.full((n,), float("nan"), **f32)
         self.end_state = torch.full((n, len(STATE_NAMES)), float("nan"), **f32)
         """Each world's ``trial_state`` at the step its trial ended (nan: not ended, or no state given)."""
@@ -239,6 +243,8 @@ class ScriptedCommands:
         newly = moving & ~self.crossed & (x > self.far + CROSS_MARGIN_M)
         self.cross_x = torch.where(newly, x, self.cross_x)
         self.crossed |= newly
+        back_live = moving & self.back & self.crossed
+        self.min_back_x = torch.where(back_live, torch.minimum(self.min_back_x, x), self.min_back_x)
         self.back_steps += (live & self.back & self.crossed).long()
         ok = live & self.crossed & ~self.back
         ok |= live & self.back & (self.back_steps >= round(BACK_TIME_S / self.dt))
@@ -375,6 +381,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     success = script.success.cpu().numpy()
     t_succ = script.time_s.cpu().numpy()
     max_x = script.max_x.cpu().numpy()
+    crossed = script.crossed.cpu().numpy()
+    back_m = (script.cross_x - script.min_back_x).cpu().numpy()
     end_state = script.end_state.cpu().numpy()
     for k, lane in enumerate(lanes):
         w = world_lane == k
@@ -388,6 +396,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "ci95": [round(v, 3) for v in wilson_interval(int(success[w].sum()), int(w.sum()))],
                                  "mean_time_s": round(float(ts.mean()), 3) if len(ts) else None,
                                  "mean_reach_m": round(float(np.mean(max_x[w] - lane.near_x)), 3),
+                                 **(back_summary(back_m[w & crossed]) if lane.skill == "climb-back"
+                                    else {}),
                                  "failures": reasons,
                                  "at_failure": failure_summary(end_state[w & ~success], lane.near_x),
                                  "at_obstacle": effort.summary(w),
@@ -402,6 +412,27 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             "host": host_info(str(env.device)), "overrides": list(overrides or []), "skills": results,
             "recording": None if recorder is None else str(recorder.save(record, meta={"kind": "eval skills",
                                                                                     "lanes": lanes_spec}))}
+
+
+def back_summary(back_m: np.ndarray) -> dict[str, Any]:
+    """Climb-Back's backward phase: how many of a lane's trials crossed, and how far those walked back on average
+    (``back_m``, one per crossed trial [m]; None where none crossed), against ``BACK_DISTANCE_M``: a policy that
+    backs up too slowly shows how slowly."""
+    return {"crossed": int(len(back_m)), "mean_back_m": round(float(back_m.mean()), 3) if len(back_m) else None}
+
+
+def back_table(entry: dict) -> list[str]:
+    """Markdown lines of :func:`back_summary` per parameter (Climb-Back's results only; none for other skills)."""
+    rows = [r for r in entry["results"] if "crossed" in r]
+    if not rows:
+        return []
+    lines = [f"Backward phase ({BACK_TIME_S:g} s, {BACK_DISTANCE_M:g} m needed): the trials that crossed, and how far "
+             "they walked back on average:", "", f"| {entry['param_name']} | crossed | walked back [m] |",
+             "| --- | --- | --- |"]
+    for r in rows:
+        back = "-" if r["mean_back_m"] is None else f"{r['mean_back_m']:.2f}"
+        lines.append(f"| {r['param']:.2f} | {r['crossed']}/{r['trials']} | {back} |")
+    return lines + [""]
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
@@ -512,6 +543,7 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
                          f"{lo:.2f}-{hi:.2f} | {t} | "
                          f"{'-' if reach is None else f'{reach:+.2f}'} | {fails} |")
         lines.append("")
+        lines += back_table(entry)
         lines += factor_table(entry)
         lines += failure_table(entry)
         lines += effort_table(entry)
