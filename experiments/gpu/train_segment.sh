@@ -14,6 +14,7 @@ OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 SKILL=${SKILL:-walk}
 G=$([ -f ~/graph_ok ] && echo true || echo false)
 PG=$([ -f ~/ppo_graph_ok ] && echo true || echo false)
+HFIELD="height field collision overflow\|decrease the number of hfield rows"
 # RUN_FROM: a run folder carried from home (config.yaml, metrics.csv, checkpoints/latest.pt from an earlier tar) to
 # continue on a fresh machine
 if [ -n "${RUN_FROM:-}" ] && [ ! -d ~/runs/$SKILL/"$(basename "$RUN_FROM")" ]; then
@@ -31,10 +32,13 @@ if [ -n "$RUN" ]; then RES="--resume $RUN"; else RES="${INIT:+ppo.init_from=$INI
 touch ~/seg_start_$SKILL  # the checkpoints newer than this are the segment's own (snapshots below)
 python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-4096}" --device cuda:0 \
   --stop-at $(( $(date +%s) + ${1:-500} )) $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG \
-  "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tee ~/train_$SKILL.log | tail -40 |
-  sed "s/^/[$SKILL] /"
+  "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tee ~/train_$SKILL.log |
+  grep -v "$HFIELD" | tail -40 | sed "s/^/[$SKILL] /"
 # the CUDA-graph fallback notices (env stages, PPO update) come before the last 40 lines: repeat them
 grep "^quadwarp: \|^\[ppo\] the update cannot" ~/train_$SKILL.log | sort -u | sed "s/^/[$SKILL] /"
+# MuJoCo Warp's notice of a height-field pair past its 50 prisms (one per pair and step, two lines; the terrain at a
+# 0.05 m sample gives hundreds a segment) is counted, not shown in the last 40 lines; the full log keeps them
+echo "[$SKILL] height-field overflow notices: $(grep -c "height field collision overflow" ~/train_$SKILL.log)"
 RUN=$(ls -td ~/runs/$SKILL/*/ | head -1)
 # latest.pt (networks, optimizer, RNG; ~7 MB) comes home too: a machine taken back loses nothing but the segment
 mkdir -p ~/seg/$SKILL && cp "$RUN/metrics.csv" "$RUN/config.yaml" "$RUN/checkpoints/policy.pt" \
