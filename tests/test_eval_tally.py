@@ -7,13 +7,13 @@ import pytest
 from quadwarp.eval import tally as T
 
 
-def _report(folder, iteration, seed, successes, block_boxes=False, **extra):
+def _report(folder, iteration, seed, successes, block_boxes=False):
     """A ``skills.json`` as ``eval skills`` writes it: climb at 0.40 and 0.45 m, 100 trials each."""
     folder.mkdir(parents=True)
     results = [{"param": p, "successes": s, "trials": 100} for p, s in zip((0.4, 0.45), successes)]
     report = {"checkpoint": f"run/policy_{iteration}.pt", "iteration": iteration, "seed": seed,
               "block_boxes": block_boxes, "contacts_fail": True, "resolution_m": 0.05, "overrides": [],
-              "skills": {"climb": {"param_name": "block_height_m", "results": results}}, **extra}
+              "skills": {"climb": {"param_name": "block_height_m", "results": results}}}
     (folder / "skills.json").write_text(json.dumps(report))
     return folder
 
@@ -58,5 +58,12 @@ def test_cli_prints_json_and_names_bad_input(tmp_path, capsys):
     (tmp_path / "x.json").write_text("[1]")
     assert main(["eval", "tally", str(tmp_path / "x.json")]) == 1
     assert "not a report" in capsys.readouterr().err
+    (tmp_path / "z.json").write_text("{half")
+    assert main(["eval", "tally", str(tmp_path / "z.json")]) == 1
+    assert "z.json: not JSON" in capsys.readouterr().err
+    (tmp_path / "y.json").write_text(json.dumps({"skills": {"climb": {"results": [{"param": 0.45}]}}}))
+    assert main(["eval", "tally", str(tmp_path / "y.json")]) == 1
+    err = capsys.readouterr().err
+    assert "malformed report" in err and "successes" in err  # names the missing field
     with pytest.raises(SystemExit):
         main(["eval", "tally"])

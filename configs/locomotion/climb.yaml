@@ -100,7 +100,7 @@ env:
     cols_per_kind: 10
     tile_size_m: 8.0
     resolution: 0.05         # the test lanes' sample (eval skills): the enclosure walls rise across 5 cm, not 10;
-                             # 0.1 to 10400. From 10400 (2026-12-24g) the run kept 10700: 62-64/100 at 0.45 m and,
+                             # 0.1 to 10400. From 10400 (2026-12-24g) the run kept 10700: 62-68/100 at 0.45 m and,
                              # with --block-boxes, 64-68 (10400 59-67 and 40-49); 0.40 m 95-100. MuJoCo warns of
                              # height-field contact overflow (over 50 prisms a pair) and ~2 NaN resets an
                              # iteration against ~0.4 at 0.1 m

@@ -45,26 +45,22 @@ def report_files(paths: list[str | Path]) -> list[Path]:
 
 
 def tally(paths: list[str | Path], param: float | None = None) -> list[dict[str, Any]]:
-    """One row per (iteration, skill, test, parameter) over the reports in ``paths`` (only ``param`` where given):
+    """One row per (policy, skill, test, parameter) over the reports in ``paths`` (only ``param`` where given):
     successes and trials summed, the rate with its 95 % interval, how many reports and seeds went in."""
     sums: dict[Key, dict[str, Any]] = {}
     for f in report_files(paths):
-        report = json.loads(f.read_text())
+        try:
+            report = json.loads(f.read_text())
+        except json.JSONDecodeError as err:
+            raise ValueError(f"{f}: not JSON ({err})") from None
         if not isinstance(report, dict) or not isinstance(report.get("skills"), dict):
             raise ValueError(f"{f}: not a report of `quadwarp eval skills` (no \"skills\")")
-        it, test = report.get("iteration"), test_of(report)
-        policy = str(report.get("checkpoint")) if it is None else str(it)
-        for skill, entry in report["skills"].items():
-            for r in entry["results"]:
-                if param is not None and abs(float(r["param"]) - param) > 1e-9:
-                    continue
-                row = sums.setdefault((policy, skill, test, float(r["param"])),
-                                      {"iteration": it, "successes": 0, "trials": 0, "reports": 0, "seeds": set()})
-                row["successes"] += int(r["successes"])
-                row["trials"] += int(r["trials"])
-                row["reports"] += 1
-                row["seeds"].add(int(report.get("seed", 0)))
+        try:
+            _add(sums, report, param)
+        except (KeyError, TypeError, AttributeError) as err:
+            raise ValueError(f"{f}: a malformed report of `quadwarp eval skills` ({err!r})") from None
     out = []
+
     def order(kv: tuple[Key, dict]) -> tuple:
         (policy, skill, test, p), row = kv
         return skill, test, p, row["iteration"] is not None, row["iteration"] or 0, policy
@@ -76,6 +72,22 @@ def tally(paths: list[str | Path], param: float | None = None) -> list[dict[str,
                     "successes": row["successes"], "trials": n, "rate": round(row["successes"] / n, 3) if n else None,
                     "ci95": [round(lo, 3), round(hi, 3)], "reports": row["reports"], "seeds": sorted(row["seeds"])})
     return out
+
+
+def _add(sums: dict[Key, dict[str, Any]], report: dict, param: float | None) -> None:
+    """Add one report's results (only ``param`` where given) into ``sums``."""
+    it, test = report.get("iteration"), test_of(report)
+    policy = str(report.get("checkpoint")) if it is None else str(it)
+    for skill, entry in report["skills"].items():
+        for r in entry["results"]:
+            if param is not None and abs(float(r["param"]) - param) > 1e-9:
+                continue
+            row = sums.setdefault((policy, skill, test, float(r["param"])),
+                                  {"iteration": it, "successes": 0, "trials": 0, "reports": 0, "seeds": set()})
+            row["successes"] += int(r["successes"])
+            row["trials"] += int(r["trials"])
+            row["reports"] += 1
+            row["seeds"].add(int(report.get("seed", 0)))
 
 
 def table(rows: list[dict[str, Any]]) -> str:
@@ -96,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     from ..cli import main as cli
 
     return cli(["eval", "tally", *(sys.argv[1:] if argv is None else argv)])
+
 
 if __name__ == "__main__":
     sys.exit(main())
