@@ -183,6 +183,7 @@ def flag_names(bits: int) -> list[str]:
 
 def main(argv: list[str] | None = None) -> dict:
     from quadwarp.eval.skills import evaluate_skills
+    from quadwarp.fileio import write_bytes_atomic
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", default=str(REPO / "checkpoints" / "climb" / "policy.pt"))
@@ -268,11 +269,7 @@ def main(argv: list[str] | None = None) -> dict:
     text = json.dumps(out, indent=1)
     print(text)
     if args.out:
-        path = Path(args.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(text + "\n")
-        tmp.replace(path)
+        write_bytes_atomic(args.out, (text + "\n").encode())
     return out
 
 

@@ -154,7 +154,7 @@ class LocomotionEnv(EnvBase):
         self._feet_body = torch.as_tensor(sim.shape_body[feet], device=dev)
         self._feet_offset = torch.as_tensor(sim.shape_offset[feet], **f32)
         self.feet_pos_w = z(n, 4, 3)
-        self._pen_local, self._pen_body = self._penetration_points(sim)
+        self._pen_local, self._pen_body = self._shape_points(sim, sim.penetrable_shapes)
         weighted = [k for k in penetration.TERMS if self.reward_terms[k].weight != 0.0]
         if weighted and not len(self._pen_body):
             raise ValueError(f"env.rewards.{weighted[0]} has a weight but env.sim.penetrable_bodies is empty: the "
@@ -457,10 +457,6 @@ class LocomotionEnv(EnvBase):
         """The lowest ground [m] (N,) under the footprint of bases at ``xy`` heading ``yaw``: "base low" measures
         from it."""
         return self.footprint_ground(xy, yaw).amin(1)
-
-    def _penetration_points(self, sim: LocomotionSim) -> tuple[torch.Tensor, torch.Tensor]:
-        """Sample points (P, 3) of the penetrable shapes in their bodies' frames, and those bodies (P,)."""
-        return self._shape_points(sim, sim.penetrable_shapes)
 
     def _shape_points(self, sim: LocomotionSim, shapes) -> tuple[torch.Tensor, torch.Tensor]:
         """Sample points (P, 3) of robot ``shapes`` (per-world indices) in their bodies' frames, and those bodies."""

@@ -243,9 +243,9 @@ class ScriptedCommands:
         newly = moving & ~self.crossed & (x > self.far + CROSS_MARGIN_M)
         self.cross_x = torch.where(newly, x, self.cross_x)
         self.crossed |= newly
-        back_live = moving & self.back & self.crossed
-        self.min_back_x = torch.where(back_live, torch.minimum(self.min_back_x, x), self.min_back_x)
-        self.back_steps += (live & self.back & self.crossed).long()
+        going_back = live & self.back & self.crossed
+        self.min_back_x = torch.where(moving & going_back, torch.minimum(self.min_back_x, x), self.min_back_x)
+        self.back_steps += going_back.long()
         ok = live & self.crossed & ~self.back
         ok |= live & self.back & (self.back_steps >= round(BACK_TIME_S / self.dt))
         back_short = ok & self.back & (self.cross_x - x < BACK_DISTANCE_M)
