@@ -42,6 +42,8 @@ def test_diagnoses_are_kept_apart():
     assert T.test_of({**base, "contacts_fail": False, "resolution_m": 0.1}) == "contacts_allowed+resolution_0.1"
     assert T.test_of({**base, "block_boxes": True, "overrides": ["env.sim.joint_damping=1.0"]}) == \
         "block_boxes+overrides"
+    assert T.test_of({**base, "sample_actions": True}) == "sample_actions"
+    assert T.test_of({**base, "sample_actions": True, "action_std": 0.3}) == "sample_actions_std0.3"
 
 
 def test_cli_prints_json_and_names_bad_input(tmp_path, capsys):

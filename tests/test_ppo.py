@@ -468,6 +468,11 @@ def test_init_from_takes_networks_and_counts_not_optimizer(tmp_path):
     assert fixed.learning_rate == fixed.cfg.learning_rate  # a fixed schedule keeps its rate
     with pytest.raises(FileNotFoundError, match="ppo.init_from"):
         PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "c", init_from=str(tmp_path / "missing.pt")))
+    quiet = PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "e", init_from=str(policy), init_std=0.3))
+    torch.testing.assert_close(quiet.model.action_std, torch.full_like(b.model.action_std, 0.3))
+    assert not torch.allclose(b.model.action_std, quiet.model.action_std)  # b kept the checkpoint's
+    with pytest.raises(ValueError, match="ppo.init_std must be positive"):
+        PPOTrainer(ToyLocomotionEnv(8), small_cfg(tmp_path / "f", init_from=str(policy), init_std=0.0))
 
 
 class CurriculumToyEnv(ToyLocomotionEnv):

@@ -302,6 +302,15 @@ def test_eval_cli_parses():
     assert not args.block_boxes and build_parser().parse_args(["eval", "skills", "x", "--block-boxes"]).block_boxes
     assert args.resolution is None
     assert build_parser().parse_args(["eval", "skills", "x", "--resolution", "0.1"]).resolution == 0.1
+    assert not args.sample_actions
+    assert build_parser().parse_args(["eval", "skills", "x", "--sample-actions"]).sample_actions
+    assert args.action_std is None
+    sampled = build_parser().parse_args(["eval", "skills", "x", "--sample-actions", "--action-std", "0.3"])
+    assert sampled.action_std == 0.3
+    from quadwarp.cli import main
+
+    with pytest.raises(SystemExit):  # the noise of the mean's actions: no such thing
+        main(["eval", "skills", "x", "--action-std", "0.3"])
     with pytest.raises(SystemExit):
         build_parser().parse_args(["eval", "skills", "runs/x", "--skill", "swim"])
 
@@ -373,6 +382,11 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert result["resolution_m"] == S.RESOLUTION_M and "`--resolution`" not in (out / "skills.md").read_text()
     S.write_report({**result, "resolution_m": 0.1}, tmp_path / "coarse")  # --resolution says so
     assert "sampled every 0.1 m, not 0.05 m" in (tmp_path / "coarse" / "skills.md").read_text()
+    assert not result["sample_actions"] and "`--sample-actions`" not in (out / "skills.md").read_text()
+    S.write_report({**result, "sample_actions": True}, tmp_path / "sampled")  # --sample-actions says so
+    assert "Diagnosis, not the protocol (`--sample-actions`)" in (tmp_path / "sampled" / "skills.md").read_text()
+    S.write_report({**result, "sample_actions": True, "action_std": 0.3}, tmp_path / "std")  # and --action-std
+    assert "its std set to 0.3 (`--action-std`)" in (tmp_path / "std" / "skills.md").read_text()
     assert result["host"]["packages"]["warp-lang"] == wp.config.version and result["host"]["card"] is None
     assert f"warp-lang {wp.config.version}" in (out / "skills.md").read_text()
     assert (out / "skills.png").read_bytes()[:4] == b"\x89PNG"
@@ -380,3 +394,35 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
 
     rec = load_recording(result["recording"])
     assert rec.num_robots == 2 and rec.num_steps == result["policy_steps"] and rec.load_scene() is not None
+
+
+@pytest.mark.slow
+def test_sample_actions_draws_seeded_noise_around_the_mean(tmp_path):
+    """``sample_actions``: the actions differ from the deterministic run's (the policy's mean), and the same seed
+    draws the same ones."""
+    from quadwarp.envs.locomotion import LocomotionEnv
+    from quadwarp.learn.ppo import PPOConfig, PPOTrainer
+    from quadwarp.learn.train import TrainConfig, resolve
+
+    cfg = resolve(CONFIGS / "leap.yaml", ["env.num_envs=2", "env.domain_rand.enabled=false"], device="cpu")
+    env = LocomotionEnv(cfg.env, scene=S.skill_scene([("leap", 0.3)]), spawn_poses=np.array([[2.0, 0.0, 0.0]] * 2))
+    run = tmp_path / "run"
+    PPOTrainer(env, PPOConfig(device="cpu", tensorboard=False), run_dir=run,
+               save_config_obj=TrainConfig(env=cfg.env, ppo=PPOConfig(device="cpu"))).save()
+
+    def actions(sample, std=None):
+        seen = []
+        result = S.evaluate_skills(run, ["leap"], trials=2, device="cpu", seed=0, time_limit_s=0.1,
+                                   params={"leap": [0.3]}, domain_rand=False, sample_actions=sample, action_std=std,
+                                   on_step=lambda e, _: seen.append(e.actions.clone()))
+        assert result["sample_actions"] is sample and result["action_std"] == std
+        return torch.stack(seen)
+
+    mean, drawn = actions(False), actions(True)
+    assert mean.shape == drawn.shape and mean.shape[0] >= 3
+    assert (drawn - mean).abs().mean() > 0.1  # an untrained policy's std is 1
+    torch.testing.assert_close(actions(True), drawn)  # seeded
+    near = actions(True, std=1e-3)  # --action-std: the same mean (the same first observation), a small noise
+    assert (near[0] - mean[0]).abs().max() < 0.01 and (near[0] - mean[0]).abs().max() > 0.0
+    with pytest.raises(ValueError, match="needs sample_actions"):
+        S.evaluate_skills(run, ["leap"], trials=1, device="cpu", action_std=0.3)

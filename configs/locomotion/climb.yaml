@@ -61,7 +61,8 @@ env:
                              # summed shortfall: 9496's 0.45 m misses were the trunk box on the block's edge (78 of
                              # 79; 96 of 98 with --block-boxes), rear feet mostly off the ground; 0 (off) to 9496.
                              # On from 9496 (2026-12-24f): 10400 passes 59-67/100 at 0.45 m (9496 10-18), with
-                             # --block-boxes 40-49 (9496 2-5)
+                             # --block-boxes 40-49 (9496 2-5); -20 for 461 iterations from 10700 (2026-12-24h):
+                             # no gain (0.45 m 54, 22, 47, 21, 14/100 along the run), nothing kept
     termination: {weight: 0.0}
 
   domain_rand:               # paper Table I
@@ -135,7 +136,9 @@ ppo:
   learning_rate: 1.0e-3
   schedule: adaptive
   desired_kl: 0.01
-  entropy_coef: 0.005
+  entropy_coef: 0.005        # holds the action std at 0.58-0.62 (since iteration ~1300): under that noise 10700
+                             # passes 26/100 at 0.45 m, with every std 0.3 51, from its mean 62 (eval skills
+                             # --sample-actions [--action-std S], 2026-12-24h); untried: ppo.init_std=0.3 with 0.001
   num_learning_epochs: 5
   num_mini_batches: 4
   gamma: 0.99

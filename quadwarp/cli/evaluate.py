@@ -50,6 +50,12 @@ def register(sub) -> None:
     s.add_argument("--resolution", type=positive_float, default=None, metavar="M",
                    help="diagnosis, not the protocol: the test scene's height-field sample [m] (default: 0.05; a "
                         "block's face rises across one sample)")
+    s.add_argument("--sample-actions", action="store_true",
+                   help="diagnosis, not the protocol: each action drawn from the policy's Gaussian (seeded), as in "
+                        "training, not its mean: how the skill fares under the training-time noise")
+    s.add_argument("--action-std", type=positive_float, default=None, metavar="S",
+                   help="with --sample-actions: the Gaussian's std for every action instead of the policy's own "
+                        "(how the skill fares under less or more noise)")
     s.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda:0 if present, else cpu)")
     s.add_argument("--out", default=None, metavar="DIR",
                    help="report folder (default: <run>/eval_skills, or next to the checkpoint)")
@@ -103,13 +109,16 @@ def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     """Evaluate, print the JSON, write the report."""
     from ..eval.skills import evaluate_skills, resolve_checkpoint, skill_list, write_report
 
+    if args.action_std is not None and not args.sample_actions:
+        parser.error("--action-std needs --sample-actions")
     skills = skill_list(args.skill)
     ckpt, _ = resolve_checkpoint(args.path)
     params = {s: list(args.params) for s in skills} if args.params else None
     result = evaluate_skills(ckpt, skills, args.trials, args.device, args.seed, args.speed, args.time_limit,
                              params, not args.no_domain_rand, args.overrides, args.record,
                              contacts_fail=not args.contacts_allowed, block_boxes=args.block_boxes,
-                             resolution=args.resolution)
+                             resolution=args.resolution, sample_actions=args.sample_actions,
+                             action_std=args.action_std)
     result["report"] = {k: str(v) for k, v in write_report(result, _report_dir(args, ckpt, "eval_skills")).items()}
     print(json.dumps(result))
     return 0

@@ -314,11 +314,14 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                     params: dict[str, list[float]] | None = None, domain_rand: bool = True,
                     overrides: list[str] | None = None, record: str | Path | None = None,
                     contacts_fail: bool = True, block_boxes: bool = False, resolution: float | None = None,
+                    sample_actions: bool = False, action_std: float | None = None,
                     on_step: Callable[[Any, ScriptedCommands], None] | None = None) -> dict[str, Any]:
     """Run ``trials`` worlds per (skill, parameter) at once in one env; returns the results as JSON-ready dict.
     ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it. Diagnoses, not the protocol:
     ``contacts_fail=False`` (:func:`eval_config`'s: no contact ends a trial), ``block_boxes`` and ``resolution``
-    (:func:`skill_scene`'s: the climb blocks as boxes; the height-field sample, ``RESOLUTION_M`` when None), and
+    (:func:`skill_scene`'s: the climb blocks as boxes; the height-field sample, ``RESOLUTION_M`` when None),
+    ``sample_actions`` (actions drawn from the policy's Gaussian, seeded, as in training, not its mean; its std
+    ``action_std`` for every action where given, else the policy's own) and
     ``on_step(env, script)``, which sees each policy step's state after the script's update
     (``experiments/trial_diagnosis.py``).
 
@@ -332,6 +335,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     from ..learn.checkpoint import checkpoint_iteration
     from ..learn.ppo import load_policy
 
+    if action_std is not None and not (sample_actions and action_std > 0.0):
+        raise ValueError(f"action_std ({action_std!r}) needs sample_actions and a positive value")
     t0 = time.perf_counter()
     ckpt, cfg_path = resolve_checkpoint(checkpoint)
     lanes_spec = [(s, float(p)) for s in skills for p in (params or {}).get(s, PARAMS[s])]
@@ -348,6 +353,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
         raise ValueError("block_boxes: the climb blocks would be in the map only; the config has no boxes in the "
                          "physics (env.sim.boxes_per_world is 0)")
     policy = load_policy(ckpt, env, cfg.ppo.device)
+    if action_std is not None:
+        policy.policy_net.log_std.fill_(math.log(action_std))
     script = ScriptedCommands(lanes, world_lane, speed, time_limit_s, env.step_dt, env.device)
     t_build = time.perf_counter() - t0
     heading = torch.zeros(n, device=env.device)
@@ -360,7 +367,9 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     factors = {k: v.cpu().numpy().copy() for k, v in env.randomization().items()}  # the trials' draws
     effort = ObstacleEffort(script.near, cfg.env.clip_actions, env.torque_limit)
     steps = int(script.limit_steps.max())
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
+    if sample_actions:
+        torch.manual_seed(seed)  # the sampled actions draw from torch's global generator
+    with set_exploration_type(ExplorationType.RANDOM if sample_actions else ExplorationType.DETERMINISTIC):
         for _ in range(steps):
             v = script.command(env.base_pos_w[:, 0])
             env.set_commands(torch.stack([v, torch.zeros_like(v)], 1), heading)
@@ -406,6 +415,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
             "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
             "contacts_fail": bool(contacts_fail), "block_boxes": bool(block_boxes),
+            "sample_actions": bool(sample_actions), "action_std": action_std,
             "resolution_m": float(scene.heightfield.resolution),
             "boxes_in_physics": _boxes_in_physics(env), "policy_steps": script.step,
             "build_s": round(t_build, 2), "rollout_s": round(time.perf_counter() - t0 - t_build, 2),
@@ -528,6 +538,11 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
     if result.get("block_boxes", False):
         lines += ["Diagnosis, not the protocol (`--block-boxes`): each climb block is a box in the physics, its faces "
                   "vertical (the protocol's height-field block rises across one sample).", ""]
+    if result.get("sample_actions", False):
+        std = result.get("action_std")
+        noise = "its training-time noise" if std is None else f"its std set to {std:g} (`--action-std`)"
+        lines += [f"Diagnosis, not the protocol (`--sample-actions`): each action is drawn from the policy's Gaussian "
+                  f"({noise}), not its mean.", ""]
     if not result.get("boxes_in_physics", False) and "crawl" in result["skills"]:
         lines += ["Note: the simulator does not collide with boxes, so the crawl slab is seen in the map only.", ""]
     for skill, entry in result["skills"].items():

@@ -5,7 +5,8 @@ these sums (at a mark, one policy's 100 trials differ by 5-10 between lane lists
     quadwarp eval tally experiments/results/skills_cpu_2026-12-24g/climb_*/ --param 0.45 [--md tally.md]
 
 The test is "protocol", or the diagnoses a report was made with (``block_boxes``, ``contacts_allowed``,
-``resolution_<m>``, ``overrides``), joined with "+": sums never mix a diagnosis into the protocol. Prints JSON.
+``sample_actions[_std<s>]``, ``resolution_<m>``, ``overrides``), joined with "+": sums never mix a diagnosis into the
+protocol. Prints JSON.
 """
 
 from __future__ import annotations
@@ -25,11 +26,16 @@ no iteration (made before 2026-12-24f)"""
 def test_of(report: dict) -> str:
     """The test of ``report`` (a ``skills.json``): "protocol", or its diagnoses joined with "+"."""
     flags = (["block_boxes"] if report.get("block_boxes") else []) + \
-        ([] if report.get("contacts_fail", True) else ["contacts_allowed"])
+        ([] if report.get("contacts_fail", True) else ["contacts_allowed"]) + \
+        ([f"sample_actions{_std(report.get('action_std'))}"] if report.get("sample_actions") else [])
     res = report.get("resolution_m", RESOLUTION_M)
     flags += [] if abs(res - RESOLUTION_M) < 1e-9 else [f"resolution_{res:g}"]
     flags += ["overrides"] if report.get("overrides") else []
     return "+".join(flags) or "protocol"
+
+
+def _std(std: float | None) -> str:
+    return "" if std is None else f"_std{std:g}"
 
 
 def report_files(paths: list[str | Path]) -> list[Path]:

@@ -108,6 +108,10 @@ class PPOConfig:
     schedule the learning rate starts at ``min_lr`` and climbs as the KL allows (a fresh Adam's first steps move
     every weight by about the learning rate: at 1e-3 the first update of a trained policy reached a KL of 2.8 and
     undid ~100 iterations). None: random initialization."""
+    init_std: float | None = None
+    """With ``init_from``: set the policy's action std (every dimension) to this after loading, e.g. lower, to go
+    on under less exploration noise (with a smaller ``entropy_coef``, which otherwise pulls it back up); None keeps
+    the checkpoint's. A ``--resume`` restores the run's own std."""
     init_curriculum: bool = True
     """With ``init_from``: put the env's worlds on the curriculum rows that checkpoint saved (``policy.pt`` keeps
     them), so that a new run goes on where the last one was; false, or a checkpoint without them or of another
@@ -498,6 +502,11 @@ class PPOTrainer:
             self.model.load_state_dict(ckpt["model"])
         except RuntimeError as err:
             raise ValueError(f"ppo.init_from: {path} holds networks of another shape ({err})") from None
+        if self.cfg.init_std is not None:
+            if not self.cfg.init_std > 0.0:
+                raise ValueError(f"ppo.init_std must be positive, got {self.cfg.init_std!r}")
+            with torch.no_grad():
+                self.model.policy_net.log_std.fill_(math.log(self.cfg.init_std))
         self.iteration, self.total_env_steps = int(ckpt["iteration"]), int(ckpt["total_env_steps"])
         if self.cfg.schedule == "adaptive":  # warm start: see PPOConfig.init_from
             self._set_learning_rate(self.cfg.min_lr)
