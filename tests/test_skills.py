@@ -309,7 +309,7 @@ def test_eval_cli_parses():
     assert sampled.action_std == 0.3
     from quadwarp.cli import main
 
-    with pytest.raises(SystemExit):  # the noise of the mean's actions: no such thing
+    with pytest.raises(SystemExit):  # --action-std without --sample-actions
         main(["eval", "skills", "x", "--action-std", "0.3"])
     with pytest.raises(SystemExit):
         build_parser().parse_args(["eval", "skills", "runs/x", "--skill", "swim"])
@@ -398,8 +398,8 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_sample_actions_draws_seeded_noise_around_the_mean(tmp_path):
-    """``sample_actions``: the actions differ from the deterministic run's (the policy's mean), and the same seed
-    draws the same ones."""
+    """``sample_actions``: the actions differ from the deterministic run's (the policy's mean), the same seed draws
+    the same ones, and ``action_std`` sets their spread."""
     from quadwarp.envs.locomotion import LocomotionEnv
     from quadwarp.learn.ppo import PPOConfig, PPOTrainer
     from quadwarp.learn.train import TrainConfig, resolve
