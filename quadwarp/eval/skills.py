@@ -354,7 +354,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                          "physics (env.sim.boxes_per_world is 0)")
     policy = load_policy(ckpt, env, cfg.ppo.device)
     if action_std is not None:
-        policy.policy_net.log_std.fill_(math.log(action_std))
+        policy.set_action_std(action_std)
     script = ScriptedCommands(lanes, world_lane, speed, time_limit_s, env.step_dt, env.device)
     t_build = time.perf_counter() - t0
     heading = torch.zeros(n, device=env.device)

@@ -216,3 +216,9 @@ class ActorCritic(nn.Module):
     def action_std(self) -> torch.Tensor:
         """Current action std. Shape: (A,)."""
         return self.policy_net.log_std.exp()
+
+    @torch.no_grad()
+    def set_action_std(self, std: float) -> None:
+        """Set the action std of every dimension to ``std`` (> 0): a new run's start (``ppo.init_std``), or an
+        evaluation under a chosen noise (``eval skills --action-std``)."""
+        self.policy_net.log_std.fill_(math.log(std))

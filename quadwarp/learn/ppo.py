@@ -505,8 +505,7 @@ class PPOTrainer:
         if self.cfg.init_std is not None:
             if not self.cfg.init_std > 0.0:
                 raise ValueError(f"ppo.init_std must be positive, got {self.cfg.init_std!r}")
-            with torch.no_grad():
-                self.model.policy_net.log_std.fill_(math.log(self.cfg.init_std))
+            self.model.set_action_std(self.cfg.init_std)
         self.iteration, self.total_env_steps = int(ckpt["iteration"]), int(ckpt["total_env_steps"])
         if self.cfg.schedule == "adaptive":  # warm start: see PPOConfig.init_from
             self._set_learning_rate(self.cfg.min_lr)
