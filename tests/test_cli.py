@@ -75,6 +75,16 @@ def test_bench_maps_prints_json(capsys):
     assert row["columns"] == 4 * 200 and row["max_abs_diff_m"] < 1e-3 and row["speedup"] > 0
 
 
+def test_bench_terrain_prints_walls_and_layout(capsys):
+    assert main(["bench", "terrain", "--walls", "3", "env.terrain.rows=2", "env.terrain.cols_per_kind=1",
+                 "env.terrain.resolution=0.1"]) == 0
+    walls, layout = (json.loads(line) for line in capsys.readouterr().out.strip().splitlines()[-2:])
+    assert walls["case"] == "walls" and walls["walls"] == 3 and walls["samples_differing"] == 0
+    assert walls["reference_ms"] > 0 and walls["ours_ms"] > 0 and walls["samples"] == 81 ** 2
+    assert layout["case"] == "layout" and layout["tiles"] == 4 and layout["kinds"] == ["enclosure", "boxes_climb"]
+    assert layout["samples"] > 0 and layout["seconds"] > 0
+
+
 def test_demo_headless(tmp_path, capsys):
     assert main(["demo", "--headless", "--robots", "3", "--steps", "40", "--walk-steps", "0",
                  "--out", str(tmp_path)]) == 0

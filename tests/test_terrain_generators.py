@@ -172,6 +172,26 @@ def test_enclosure_curves_are_closed_walls(d):
     assert s.heightfield.heights.max() == pytest.approx(max(heights), abs=1e-5)
 
 
+@pytest.mark.parametrize("size, res", [((8.0, 8.0), 0.05), ((4.0, 4.0), 0.1), ((6.0, 3.0), 0.2)])
+def test_wall_mask_matches_every_sample_distance(size, res):
+    """enclosure's wall mask (samples paired only with the segments near them) is the reference's sample for sample:
+    every sample's distance to every segment, on curves of each shape, some crossing the tile's edge."""
+    from quadwarp.terrain.generators import _closed_curve, _grid, _polyline_distance, _polyline_mask
+
+    g = _grid(size, res)
+    q = np.stack([g.di.ravel() * res, g.dj.ravel() * res], 1)
+    rng = np.random.default_rng(int(10 * size[1] + 100 * res))
+    shapes, walls = set(), 0
+    for _ in range(40):
+        shape, unit = _closed_curve(rng)
+        pts, radius = rng.uniform(0.3, 0.8 * max(size)) * unit, 0.5 * rng.uniform(0.25, 0.8)
+        ref = _polyline_distance(pts, q) <= radius
+        np.testing.assert_array_equal(_polyline_mask(pts, g, radius), ref)
+        shapes.add(shape)
+        walls += int(ref.any())
+    assert shapes == {"circle", "ellipse", "blob", "polygon"} and walls >= 30
+
+
 def test_enclosure_height_grows():
     tops = [scene("enclosure", d).heightfield.heights.max() for d in DIFFICULTIES]
     assert tops[0] < tops[1] < tops[2]

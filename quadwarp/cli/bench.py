@@ -8,7 +8,7 @@ from .common import add_device, check_device, positive_int
 
 
 def register(sub) -> None:
-    """Add ``bench maps``, ``bench env`` and ``bench compressor``."""
+    """Add ``bench maps``, ``bench env``, ``bench compressor`` and ``bench terrain``."""
     p = sub.add_parser("bench", help="benchmarks that print JSON lines",
                        description="Benchmarks of the custom kernels against their baselines; one JSON line per case.")
     bsub = p.add_subparsers(dest="bench_command", metavar="TARGET", required=True)
@@ -62,6 +62,16 @@ def register(sub) -> None:
     c.add_argument("--profile", type=int, default=0, metavar="TOP",
                    help="add each row's TOP most expensive device kernels of one eager call (default: 0, off)")
     c.set_defaults(run=run_compressor)
+    t = bsub.add_parser("terrain", help="terrain build time; enclosure wall mask vs every-sample distances",
+                        description="The enclosure tiles' wall mask (each height-field sample paired only with the "
+                                    "wall segments near it) against the reference distance from every sample to "
+                                    "every segment, on the same random curves (ms a wall, speedup, samples where "
+                                    "the masks differ), then the seconds the config's whole terrain takes to build. "
+                                    "On the CPU, as the env builds it.")
+    t.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted path")
+    t.add_argument("--config", default=None, help="experiment file (default: configs/locomotion/climb.yaml)")
+    t.add_argument("--walls", type=positive_int, default=50, help="random walls to time (default: 50)")
+    t.set_defaults(run=run_terrain)
 
 
 def run_maps(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -102,5 +112,16 @@ def run_compressor(args: argparse.Namespace, parser: argparse.ArgumentParser) ->
                               log=lambda s: print(s, file=sys.stderr, flush=True),
                               pad_channels=tuple(args.pad_channels), profile_top=args.profile,
                               compile_modes={"off": (False,), "on": (True,), "both": (False, True)}[args.compile]):
+        print(json.dumps(row), flush=True)
+    return 0
+
+
+def run_terrain(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """Run the terrain benchmark: the ``walls`` line, then the ``layout`` line."""
+    import json
+
+    from ..benchmarks import terrain
+
+    for row in terrain.run(args.config, args.overrides, args.walls):
         print(json.dumps(row), flush=True)
     return 0

@@ -266,6 +266,28 @@ def _polyline_distance(pts: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.sqrt(np.min(np.sum((q[:, None] - near) ** 2, -1), 1))
 
 
+def _polyline_mask(pts: np.ndarray, g: _Grid, radius: float) -> np.ndarray:
+    """Whether each sample of ``g`` (flattened, x major) lies within ``radius`` [m] of the polyline pts (M + 1, 2):
+    ``_polyline_distance(pts, samples) <= radius``, from only the samples in each segment's bounding box grown by
+    ``radius`` and 2 samples (the others lie further from it), each pair by the same arithmetic. Shape: (Q,)."""
+    r, half = g.resolution, np.asarray(g.half)
+    a, ab = pts[:-1], pts[1:] - pts[:-1]
+    grow = radius + 2.0 * r
+    lo = np.maximum(np.floor((np.minimum(a, pts[1:]) - grow) / r).astype(np.int64), -half)
+    hi = np.minimum(np.ceil((np.maximum(a, pts[1:]) + grow) / r).astype(np.int64), half)
+    n = np.maximum(hi - lo + 1, 0)
+    count = n[:, 0] * n[:, 1]
+    seg = np.repeat(np.arange(len(a)), count)  # one (sample, segment) pair per entry
+    off = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    i, j = lo[seg, 0] + off // n[seg, 1], lo[seg, 1] + off % n[seg, 1]
+    qp = np.stack([i * r, j * r], 1)
+    t = np.clip(np.einsum("pk,pk->p", qp - a[seg], ab[seg]) / np.sum(ab * ab, 1)[seg], 0.0, 1.0)
+    near = a[seg] + t[:, None] * ab[seg]
+    mask = np.zeros(g.di.size, dtype=bool)
+    mask[((i + half[0]) * (2 * half[1] + 1) + j + half[1])[np.sqrt(np.sum((qp - near) ** 2, -1)) <= radius]] = True
+    return mask
+
+
 def top_fraction(rng: np.random.Generator, top_min_frac: float) -> float:
     """A climbing obstacle's top as a fraction of :func:`top_height`: uniform in [``top_min_frac``, 1]."""
     if not 0.0 < top_min_frac <= 1.0:
@@ -292,7 +314,6 @@ def enclosure(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 
     rng = np.random.default_rng(seed)
     r = g.resolution
     limit = min(g.half) * r - 0.3  # keep the tile border on the ground
-    q = np.stack([g.di.ravel() * r, g.dj.ravel() * r], 1)
     heights = np.zeros(g.di.size)
     h_max = top_height(d, top_max_m)
     inner, done, misses = rng.uniform(0.8, 1.3), [], 0
@@ -308,7 +329,7 @@ def enclosure(difficulty: float, seed: int, size_m: tuple[float, float] = (8.0, 
             scale *= (limit - 0.5 * width) / r_max  # tiny tile: shrink the one curve to fit
             r_max = limit - 0.5 * width
         h = h_max * top_fraction(rng, top_min_frac)
-        heights[_polyline_distance(scale * unit, q) <= 0.5 * width] = h
+        heights[_polyline_mask(scale * unit, g, 0.5 * width)] = h
         done.append((shape, width, h, scale, r_max))
         inner = r_max + 0.5 * width + rng.uniform(0.4, 1.0)
     shapes, widths, hs, r_in, r_out = zip(*done)
