@@ -1,7 +1,6 @@
 """``quadwarp bench terrain``: how long an experiment's terrain takes to build, and the enclosure walls' sample mask
 (``generators._polyline_mask``: each sample paired only with the segments near it) against the reference
-``_polyline_distance`` (every sample against every segment, as the walls were
-built before) on the same curves.
+``_polyline_distance`` (every sample against every segment, as the walls were built before) on the same curves.
 
 Lines: ``walls`` (``walls`` random closed curves, as ``enclosure`` draws them, on one tile's grid at the config's
 resolution: ms a wall each way, the speedup, and the samples where the two masks differ, 0 when they agree) and
@@ -55,7 +54,7 @@ def run(config: str | Path | None, overrides: list[str], count: int, seed: int =
     t0 = time.perf_counter()
     scene = curriculum_layout(list(t.kinds), t.rows, t.cols_per_kind, t.tile_size_m, t.resolution, t.seed,
                               border_m=t.border_m, tile_params=t.tile_params)
-    yield {"bench": "terrain", "case": "layout", "config": str(config or CLIMB.relative_to(CLIMB.parents[2])), "kinds": list(t.kinds),
-           "tiles": t.rows * len(t.kinds) * t.cols_per_kind, "resolution_m": t.resolution,
+    yield {"bench": "terrain", "case": "layout", "config": str(config or CLIMB.relative_to(CLIMB.parents[2])),
+           "kinds": list(t.kinds), "tiles": t.rows * len(t.kinds) * t.cols_per_kind, "resolution_m": t.resolution,
            "samples": int(scene.heightfield.heights.size), "boxes": len(scene.boxes),
            "seconds": round(time.perf_counter() - t0, 3)}
