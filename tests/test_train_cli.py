@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -19,6 +20,8 @@ def test_train_with_live_viewer_then_play_with_recording(tmp_path, capsys):
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "live viewer at http://127.0.0.1:" in out and "it 2/2" in out
+    built = re.search(r"run folder: .*\(2 envs x 1 process\(es\) on cpu; env and trainer built in ([0-9.]+) s\)", out)
+    assert built and float(built.group(1)) > 0  # what a GPU segment spends before its first iteration
     run = next((tmp_path / "walk").iterdir())
     assert (run / "checkpoints" / "latest.pt").is_file() and (run / "config.yaml").is_file()
     rows = (run / "metrics.csv").read_text().strip().splitlines()

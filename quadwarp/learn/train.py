@@ -79,14 +79,15 @@ def run_training(cfg: TrainConfig, resume: str | Path | None = None, time_budget
         if not ckpt.is_file():
             raise FileNotFoundError(ckpt)
         run_dir = ckpt.parent.parent
+    build = time.time()
     env = LocomotionEnv(cfg.env)
     trainer = PPOTrainer(env, cfg.ppo, run_dir=run_dir, save_config_obj=config_to_save(cfg, run_dir))
     if ckpt is not None:
         trainer.resume(ckpt)
     live = None
-    if rank == 0:
-        print(f"run folder: {trainer.run_dir} ({cfg.env.num_envs} envs x {world} process(es) on {cfg.ppo.device})",
-              flush=True)
+    if rank == 0:  # the build's seconds: what a GPU segment spends before training (terrain, physics model, ...)
+        print(f"run folder: {trainer.run_dir} ({cfg.env.num_envs} envs x {world} process(es) on {cfg.ppo.device}; "
+              f"env and trainer built in {time.time() - build:.1f} s)", flush=True)
         if viewer is not None:
             from .live import LiveView
 
