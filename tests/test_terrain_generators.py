@@ -179,7 +179,7 @@ def test_wall_mask_matches_every_sample_distance(size, res):
     from quadwarp.terrain.generators import _closed_curve, _grid, _polyline_distance, _polyline_mask
 
     g = _grid(size, res)
-    q = np.stack([g.di.ravel() * res, g.dj.ravel() * res], 1)
+    q = g.points
     rng = np.random.default_rng(int(10 * size[1] + 100 * res))
     shapes, walls = set(), 0
     for _ in range(40):

@@ -24,7 +24,7 @@ def walls(tile_size_m: float, resolution: float, count: int, seed: int = 0) -> d
     from ..terrain import generators as gen
 
     g = gen._grid((tile_size_m, tile_size_m), resolution)
-    q = np.stack([g.di.ravel() * g.resolution, g.dj.ravel() * g.resolution], 1)
+    q = g.points
     rng = np.random.default_rng(seed)
     limit = min(g.half) * g.resolution - 0.3
     ref_s = ours_s = 0.0

@@ -84,6 +84,11 @@ class _Grid:
     """Sample offset from the centre along y, in samples. Shape: (nx, ny), int."""
 
     @property
+    def points(self) -> np.ndarray:
+        """Sample positions (x, y) [m] from the centre, flattened x major (as ``heights.ravel()``). Shape: (Q, 2)."""
+        return np.stack([self.di.ravel() * self.resolution, self.dj.ravel() * self.resolution], 1)
+
+    @property
     def edge(self) -> np.ndarray:
         """Samples from each sample to the nearest tile edge. Shape: (nx, ny)."""
         return np.minimum(self.half[0] - np.abs(self.di), self.half[1] - np.abs(self.dj))
@@ -267,8 +272,8 @@ def _polyline_distance(pts: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def _polyline_mask(pts: np.ndarray, g: _Grid, radius: float) -> np.ndarray:
-    """Whether each sample of ``g`` (flattened, x major) lies within ``radius`` [m] of the polyline pts (M + 1, 2):
-    ``_polyline_distance(pts, samples) <= radius``, from only the samples in each segment's bounding box grown by
+    """Whether each sample of ``g`` (``g.points``) lies within ``radius`` [m] of the polyline pts (M + 1, 2):
+    ``_polyline_distance(pts, g.points) <= radius``, from only the samples in each segment's bounding box grown by
     ``radius`` and 2 samples (the others lie further from it), each pair by the same arithmetic. Shape: (Q,)."""
     r, half = g.resolution, np.asarray(g.half)
     a, ab = pts[:-1], pts[1:] - pts[:-1]
