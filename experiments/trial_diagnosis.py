@@ -10,11 +10,12 @@ and the trunk's clearance from the terrain.
 
 Prints JSON: the evaluation's outcome counts; for every live policy step, the share with each overflow flag, apart
 for the worlds that diverged and the others; per trial outcome, how many worlds and steps had a contact deeper than
-``DEEP_M``, which robot shapes were in contact at the trials' last step, and the ``trunk_clearance`` reward's value
-at ``--margin`` (its mean over the live steps and over each trial's last ``LAST_S``: what the term would charge, and
-how much more before a trunk contact than in a success); for each diverged world, its last ``--last`` steps (base
-height above the ground and pitch, base speed, fastest joint and its speed, constraint rows, overflow flags, robot
-shapes in contact) and, for the ``--watch`` worlds, each contact of those steps (the pair, its distance, its height).
+``DEEP_M`` and which shape pairs those were (and at what height), which robot shapes were in contact at the trials'
+last step, and the ``trunk_clearance`` reward's value at ``--margin`` (its mean over the live steps and over each
+trial's last ``LAST_S``: what the term would charge, and how much more before a trunk contact than in a success); for
+each diverged world, its last ``--last`` steps (base height above the ground and pitch, base speed, fastest joint and
+its speed, constraint rows, overflow flags, robot shapes in contact) and, for the ``--watch`` worlds, each contact of
+those steps (the pair, its distance, its height).
 World w is trial w % trials of parameter w // trials.
 """
 
@@ -52,6 +53,8 @@ class StepLog:
                                                   ("overflow", "nefc", "speed", "qd_max", "qd_arg", "height",
                                                    "pitch", "live", "deep", "shortfall")}
         self.contacts: list[np.ndarray] = []
+        self.deep_events: list[tuple[int, int, str, float, float]] = []
+        """Each contact deeper than ``DEEP_M``: (step, world, its pair's names, distance, height)."""
         self.diverged_at: np.ndarray | None = None
         self.shape_names: list[str] = []
         self.joint_names: list[str] = []
@@ -95,8 +98,17 @@ class StepLog:
         nacon = int(d.nacon.numpy()[0])  # the step's contacts, read once
         world, dist = d.contact.worldid.numpy()[:nacon], d.contact.dist.numpy()[:nacon]
         self.rows["deep"].append(np.bincount(world[dist < -DEEP_M], minlength=n)[:n])
-        if self.watch:
-            self._contacts(env, d, world, dist)
+        deep = np.nonzero((dist < -DEEP_M) & (world < n))[0]
+        if len(deep) or self.watch:
+            geom, pos = d.contact.geom.numpy()[:nacon], d.contact.pos.numpy()[:nacon]
+            to_shape = env.sim.solver.mjc_geom_to_newton_shape.numpy()
+            now = len(self.rows["live"]) - 1
+            for k in deep:
+                self.deep_events.append((now, int(world[k]), " | ".join(self._pair(env.sim, to_shape, world[k],
+                                                                                   geom[k])),
+                                         float(dist[k]), float(pos[k][2])))
+            if self.watch:
+                self._contacts(env.sim, to_shape, world, dist, geom, pos)
         overflow.zero_()  # the flags accumulate; each step reads its own
 
     def outcomes(self) -> list[str]:
@@ -104,24 +116,25 @@ class StepLog:
         sc = self.script
         return ["success" if bool(ok) else (r or "timeout") for ok, r in zip(sc.success.tolist(), sc.reason)]
 
-    def _contacts(self, env, d, world: np.ndarray, dist: np.ndarray) -> None:
-        """The watched worlds' contacts this step (``world``, ``dist``: the step's contacts' worlds and distances)."""
-        sim = env.sim
-        geom, pos = d.contact.geom.numpy()[:len(world)], d.contact.pos.numpy()[:len(world)]
-        to_shape = sim.solver.mjc_geom_to_newton_shape.numpy()
-        names = self.shape_names
+    def _pair(self, sim, to_shape: np.ndarray, w: int, geoms) -> list[str]:
+        """A contact's two shapes by name: the robot's shape names, "terrain" for the scene's shapes."""
+        pair = []
+        for g in geoms:
+            sh = int(to_shape[w, g])
+            local = sh - w * sim.shape_stride
+            pair.append(self.shape_names[local] if 0 <= local < len(self.shape_names)
+                        else "terrain" if sh >= 0 else f"geom{g}")
+        return pair
+
+    def _contacts(self, sim, to_shape: np.ndarray, world: np.ndarray, dist: np.ndarray, geom: np.ndarray,
+                  pos: np.ndarray) -> None:
+        """The watched worlds' contacts this step (the step's contacts' worlds, distances, geoms and points)."""
         now = len(self.rows["live"]) - 1
         for w, steps in self.watched.items():
             if 0 <= self.diverged_at[w] < now:  # kept as they were when its trial diverged
                 continue
-            rows = []
-            for k in np.nonzero(world == w)[0]:
-                pair = []
-                for g in geom[k]:
-                    sh = int(to_shape[w, g])
-                    local = sh - w * sim.shape_stride
-                    pair.append(names[local] if 0 <= local < len(names) else "terrain" if sh >= 0 else f"geom{g}")
-                rows.append({"pair": pair, "dist_m": round(float(dist[k]), 4), "z_m": round(float(pos[k][2]), 3)})
+            rows = [{"pair": self._pair(sim, to_shape, w, geom[k]), "dist_m": round(float(dist[k]), 4),
+                     "z_m": round(float(pos[k][2]), 3)} for k in np.nonzero(world == w)[0]]
             steps.append(rows)
             del steps[:-self.keep]
 
@@ -160,6 +173,27 @@ def deep_by_outcome(deep: np.ndarray, live: np.ndarray, outcomes: list[str]) -> 
         out[o] = {"worlds": int(w.sum()), "worlds_with_deep": round(float(hit.any(0).mean()), 3),
                   "steps_with_deep": round(float(hit.sum() / max(int(m.sum()), 1)), 5)}
     return out
+
+
+def deep_pairs_by_outcome(events: list[tuple[int, int, str, float, float]], live: np.ndarray,
+                          outcomes: list[str]) -> dict[str, dict[str, dict]]:
+    """Per trial outcome and shape pair: the contacts deeper than ``DEEP_M`` on live steps (``events``: step, world,
+    pair, distance, height), the worlds they came in, the deepest, and the heights they were at: which shape sank
+    into what, and where (the top of a climb block, its foot, the ground)."""
+    out: dict[str, dict[str, dict]] = {}
+    for step, w, pair, dist, z in events:
+        if not live[step, w]:
+            continue
+        e = out.setdefault(outcomes[w], {}).setdefault(pair, {"contacts": 0, "worlds": set(), "deepest_m": 0.0,
+                                                              "z_m": [z, z]})
+        e["contacts"] += 1
+        e["worlds"].add(w)
+        e["deepest_m"] = min(e["deepest_m"], round(dist, 4))
+        e["z_m"] = [min(e["z_m"][0], round(z, 3)), max(e["z_m"][1], round(z, 3))]
+    for pairs in out.values():
+        for e in pairs.values():
+            e["worlds"] = len(e["worlds"])
+    return {o: dict(sorted(p.items(), key=lambda kv: -kv[1]["contacts"])) for o, p in sorted(out.items())}
 
 
 def contacts_at_end(contacts: np.ndarray, live: np.ndarray, outcomes: list[str],
@@ -261,6 +295,7 @@ def main(argv: list[str] | None = None) -> dict:
                         for r in res["skills"][args.skill]["results"]},
            "overflow_share": {"diverged_worlds": share(div), "other_worlds": share(~div)},
            "deep_contacts": deep_by_outcome(rows["deep"], live, outcomes),
+           "deep_pairs": deep_pairs_by_outcome(log.deep_events, live, outcomes),
            "contacts_at_end": contacts_at_end(contacts, live, outcomes, shape_names),
            "trunk_clearance": {"margin_m": args.margin, "last_s": LAST_S,
                                "by_outcome": clearance_by_outcome(rows["shortfall"], live, outcomes,

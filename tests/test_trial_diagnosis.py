@@ -20,6 +20,19 @@ def test_deep_by_outcome_counts_live_steps_only(m):
     assert out["diverged"] == {"worlds": 1, "worlds_with_deep": 1.0, "steps_with_deep": round(1 / 3, 5)}
 
 
+def test_deep_pairs_by_outcome_groups_live_contacts_by_pair(m):
+    live = np.array([[True, True], [True, True], [False, True]])  # (steps, worlds): world 0 ends at step 1
+    events = [(0, 0, "FL_foot | terrain", -0.06, 0.40), (1, 0, "FL_foot | terrain", -0.09, 0.45),
+              (2, 0, "trunk | terrain", -0.2, 0.3),  # after world 0's trial: not counted
+              (2, 1, "FL_foot | terrain", -0.07, 0.02), (2, 1, "trunk | terrain", -0.051, 0.44)]
+    out = m.deep_pairs_by_outcome(events, live, ["terminated (tilted)", "success"])
+    assert out["terminated (tilted)"] == {"FL_foot | terrain": {"contacts": 2, "worlds": 1, "deepest_m": -0.09,
+                                                                "z_m": [0.4, 0.45]}}
+    assert list(out["success"]) == ["FL_foot | terrain", "trunk | terrain"]
+    assert out["success"]["trunk | terrain"] == {"contacts": 1, "worlds": 1, "deepest_m": -0.051,
+                                                 "z_m": [0.44, 0.44]}
+
+
 def test_contacts_at_end_reads_each_world_at_its_last_live_step(m):
     contacts = np.zeros((3, 2, 2), bool)  # (steps, worlds, shapes)
     contacts[1, 0, 0] = True  # world 0 ends at step 1 on shape "trunk"
@@ -68,5 +81,6 @@ def test_diverged_trials_reports_each_diverged_world(m, tmp_path):
     assert r["overflow_share"]["other_worlds"]["steps"] == 0
     assert sum(v["worlds"] for v in r["deep_contacts"].values()) == 2
     assert set(r["contacts_at_end"]) == {"diverged"}
+    assert set(r["deep_pairs"]) <= {"diverged"}  # standing at the spawn: no contact sinks 5 cm
     tc = r["trunk_clearance"]  # standing at the spawn: the belly far above the 0.1 m margin
     assert tc["margin_m"] == 0.1 and tc["by_outcome"]["diverged"]["mean"] == 0.0

@@ -202,7 +202,7 @@ ppo:
   shuffle_each_epoch: true
   gamma: 0.99
   lam: 0.95
-  entropy_coef: 0.005
+  entropy_coef: 0.001
   value_loss_coef: 1.0
   use_clipped_value_loss: true
   max_grad_norm: 1.0
@@ -213,6 +213,7 @@ ppo:
   log_interval: 10
   tensorboard: true
   init_from: /work/main/checkpoints/climb/policy.pt
+  init_std: 0.3
   init_curriculum: true
   cuda_graph: true
   fused_adam: true

@@ -89,7 +89,10 @@ env:
     terrain_margin_m: 0.5
 
   terrain:
-    kinds: [enclosure, boxes_climb]
+    kinds: [enclosure, boxes_climb]   # the enclosure walls are height field, whose steep faces MuJoCo Warp (3.17
+                             # and 4.2) collides the legs with up to the wall's height too deep, where a box face
+                             # is exact (experiments/hfield_step_contacts.py, 2026-12-24k); untried: boxes_climb
+                             # alone (its overrides: experiments/README.md, "Next session" step 2)
     tile_params:             # wall / box tops 0.85-1 times 0.1 + 0.45 * difficulty: rows 7-9 (the hard_fraction
                              # worlds') span 0.38-0.55 m, around Table III's 0.45 m. To 2026-12-24 (the kept 8243)
                              # 0.6-1 times 0.1 + 0.5 * difficulty (top_max_m 0.6, top_min_frac 0.6; last row
@@ -136,9 +139,10 @@ ppo:
   learning_rate: 1.0e-3
   schedule: adaptive
   desired_kl: 0.01
-  entropy_coef: 0.005        # holds the action std at 0.58-0.62 (since iteration ~1300): under that noise 10700
-                             # passes 26/100 at 0.45 m, with every std 0.3 51, from its mean 62 (eval skills
-                             # --sample-actions [--action-std S], 2026-12-24h); untried: ppo.init_std=0.3 with 0.001
+  entropy_coef: 0.001        # 0.005 to 10700 held the action std at 0.58-0.62, under which noise 10700 passes 26/100
+                             # at 0.45 m (std 0.3: 51; its mean: 62; eval skills --sample-actions [--action-std S],
+                             # 2026-12-24h). The run from 10700 with ppo.init_std=0.3 and 0.001 (std 0.30 -> 0.25)
+                             # gave 11700: 66-76/100 at 0.45 m, 87-91 with --block-boxes (2026-12-24j)
   num_learning_epochs: 5
   num_mini_batches: 4
   gamma: 0.99

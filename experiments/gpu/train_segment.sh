@@ -34,8 +34,9 @@ python -m quadwarp train configs/locomotion/$SKILL.yaml --num-envs "${NUM_ENVS:-
   --stop-at $(( $(date +%s) + ${1:-500} )) $RES ppo.run_root=$HOME/runs ppo.log_interval=10 env.cuda_graph=$G ppo.cuda_graph=$PG \
   "${@:2}" 2>&1 | grep -v "^Module\|took .* ms\|linesearch\|warn_overflow" | tee ~/train_$SKILL.log |
   grep -v "$HFIELD" | tail -40 | sed "s/^/[$SKILL] /"
-# the CUDA-graph fallback notices (env stages, PPO update) come before the last 40 lines: repeat them
-grep "^quadwarp: \|^\[ppo\] the update cannot" ~/train_$SKILL.log | sort -u | sed "s/^/[$SKILL] /"
+# the CUDA-graph fallback notices (env stages, PPO update) and the run-folder line (with the env and trainer build
+# seconds) come before the last 40 lines: repeat them
+grep "^quadwarp: \|^\[ppo\] the update cannot\|^run folder: " ~/train_$SKILL.log | sort -u | sed "s/^/[$SKILL] /"
 # MuJoCo Warp's notice of a height-field pair past its 50 prisms (one per pair and step, two lines; the terrain at a
 # 0.05 m sample gives hundreds a segment) is counted, not shown in the last 40 lines; the full log keeps them
 echo "[$SKILL] height-field overflow notices: $(grep -c "height field collision overflow" ~/train_$SKILL.log)"
