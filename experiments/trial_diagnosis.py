@@ -185,7 +185,7 @@ def deep_pairs_by_outcome(events: list[tuple[int, int, str, float, float]], live
         if not live[step, w]:
             continue
         e = out.setdefault(outcomes[w], {}).setdefault(pair, {"contacts": 0, "worlds": set(), "deepest_m": 0.0,
-                                                              "z_m": [z, z]})
+                                                              "z_m": [round(z, 3)] * 2})
         e["contacts"] += 1
         e["worlds"].add(w)
         e["deepest_m"] = min(e["deepest_m"], round(dist, 4))

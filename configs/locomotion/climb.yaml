@@ -142,7 +142,7 @@ ppo:
   entropy_coef: 0.001        # 0.005 to 10700 held the action std at 0.58-0.62, under which noise 10700 passes 26/100
                              # at 0.45 m (std 0.3: 51; its mean: 62; eval skills --sample-actions [--action-std S],
                              # 2026-12-24h). The run from 10700 with ppo.init_std=0.3 and 0.001 (std 0.30 -> 0.25)
-                             # gave 11700: 66-76/100 at 0.45 m, 87-91 with --block-boxes (2026-12-24j)
+                             # gave 11700: 67-79/100 at 0.45 m, 89-92 with --block-boxes (seeds 0-2; 2026-12-24k)
   num_learning_epochs: 5
   num_mini_batches: 4
   gamma: 0.99
