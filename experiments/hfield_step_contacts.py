@@ -11,6 +11,11 @@ on the same model and state). Prints JSON: per terrain and shape, how many poses
 ``BAD_M`` deeper than C's, and the deepest of each; the same for the poses C finds touching at most ``BAD_M`` deep
 (``shallow_*``: what a robot meets when its leg brushes the face). A contact far deeper than the shapes overlap is an impulse that
 throws the robot: ``experiments/trial_diagnosis.py``'s ``deep_pairs`` shows where the trials met one.
+
+The cause (mujoco-warp 3.17 and 4.2): where GJK's or EPA's answer lies on a height-field prism's side,
+``mujoco_warp/_src/collision_gjk.py`` (``_inflate``'s ``is_side`` branch and EPA's "correct witness points for hfield
+geoms") makes it a vertical contact from the shape's lowest point up to the prism's top triangle, so a leg against a
+step's face is pushed up by as much as the step's height.
 """
 
 from __future__ import annotations
