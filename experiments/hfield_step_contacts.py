@@ -128,11 +128,11 @@ def main(argv: list[str] | None = None) -> dict:
     out = {"height_m": args.height, "sample_m": args.sample, "seed": args.seed, "bad_m": BAD_M,
            "mujoco": mj.__version__, "mujoco_warp": version("mujoco-warp"), "device": args.device,
            "terrains": {}}
+    geoms = {s: shape_geom(mj, SHAPES[s]) for s in args.shapes}
     for terrain in ("hfield", "box"):
         res = out["terrains"][terrain] = {}
-        for s in args.shapes:
-            res[s] = compare(step_model(mj, terrain, shape_geom(mj, SHAPES[s]), args.height, args.sample), poses,
-                             args.device)
+        for s, geom in geoms.items():
+            res[s] = compare(step_model(mj, terrain, geom, args.height, args.sample), poses, args.device)
             print(f"[{terrain}] {s}: {json.dumps(res[s])}", file=sys.stderr, flush=True)
     text = json.dumps(out, indent=1)
     print(text)

@@ -57,6 +57,9 @@ class StepLog:
         """Each contact deeper than ``DEEP_M``: (step, world, its pair's names, distance, height)."""
         self.diverged_at: np.ndarray | None = None
         self.shape_names: list[str] = []
+        self.to_shape: np.ndarray | None = None
+        """MuJoCo geom -> Newton shape per world (fixed once the model is built), read at the first step."""
+        self.shape_stride = 0
         self.joint_names: list[str] = []
         self.prev_done: torch.Tensor | None = None
         self.script = None
@@ -91,24 +94,24 @@ class StepLog:
             self.diverged_at = np.full(n, -1)
             self.dt = env.step_dt
             self.shape_names = list(env.sim.shape_names[:env.sim.shapes_per_world])
+            self.to_shape, self.shape_stride = env.sim.solver.mjc_geom_to_newton_shape.numpy(), env.sim.shape_stride
             self.joint_names = [j.removesuffix("_joint") for j in env.sim.spec.joint_names]
         newly = (env.diverged & live_t).cpu().numpy() & (self.diverged_at < 0)  # a trial's end, not after it
         self.diverged_at[newly] = len(self.rows["live"]) - 1
         self.script = script
         nacon = int(d.nacon.numpy()[0])  # the step's contacts, read once
         world, dist = d.contact.worldid.numpy()[:nacon], d.contact.dist.numpy()[:nacon]
-        self.rows["deep"].append(np.bincount(world[dist < -DEEP_M], minlength=n)[:n])
-        deep = np.nonzero((dist < -DEEP_M) & (world < n))[0]
+        is_deep = dist < -DEEP_M
+        self.rows["deep"].append(np.bincount(world[is_deep], minlength=n)[:n])
+        deep = np.nonzero(is_deep & (world < n))[0]
         if len(deep) or self.watch:
             geom, pos = d.contact.geom.numpy()[:nacon], d.contact.pos.numpy()[:nacon]
-            to_shape = env.sim.solver.mjc_geom_to_newton_shape.numpy()
             now = len(self.rows["live"]) - 1
             for k in deep:
-                self.deep_events.append((now, int(world[k]), " | ".join(self._pair(env.sim, to_shape, world[k],
-                                                                                   geom[k])),
+                self.deep_events.append((now, int(world[k]), " | ".join(self._pair(world[k], geom[k])),
                                          float(dist[k]), float(pos[k][2])))
             if self.watch:
-                self._contacts(env.sim, to_shape, world, dist, geom, pos)
+                self._contacts(world, dist, geom, pos)
         overflow.zero_()  # the flags accumulate; each step reads its own
 
     def outcomes(self) -> list[str]:
@@ -116,24 +119,23 @@ class StepLog:
         sc = self.script
         return ["success" if bool(ok) else (r or "timeout") for ok, r in zip(sc.success.tolist(), sc.reason)]
 
-    def _pair(self, sim, to_shape: np.ndarray, w: int, geoms) -> list[str]:
+    def _pair(self, w: int, geoms) -> list[str]:
         """A contact's two shapes by name: the robot's shape names, "terrain" for the scene's shapes."""
         pair = []
         for g in geoms:
-            sh = int(to_shape[w, g])
-            local = sh - w * sim.shape_stride
+            sh = int(self.to_shape[w, g])
+            local = sh - w * self.shape_stride
             pair.append(self.shape_names[local] if 0 <= local < len(self.shape_names)
                         else "terrain" if sh >= 0 else f"geom{g}")
         return pair
 
-    def _contacts(self, sim, to_shape: np.ndarray, world: np.ndarray, dist: np.ndarray, geom: np.ndarray,
-                  pos: np.ndarray) -> None:
+    def _contacts(self, world: np.ndarray, dist: np.ndarray, geom: np.ndarray, pos: np.ndarray) -> None:
         """The watched worlds' contacts this step (the step's contacts' worlds, distances, geoms and points)."""
         now = len(self.rows["live"]) - 1
         for w, steps in self.watched.items():
             if 0 <= self.diverged_at[w] < now:  # kept as they were when its trial diverged
                 continue
-            rows = [{"pair": self._pair(sim, to_shape, w, geom[k]), "dist_m": round(float(dist[k]), 4),
+            rows = [{"pair": self._pair(w, geom[k]), "dist_m": round(float(dist[k]), 4),
                      "z_m": round(float(pos[k][2]), 3)} for k in np.nonzero(world == w)[0]]
             steps.append(rows)
             del steps[:-self.keep]

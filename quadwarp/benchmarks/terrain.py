@@ -47,13 +47,11 @@ def walls(tile_size_m: float, resolution: float, count: int, seed: int = 0) -> d
 def run(config: str | Path | None, overrides: list[str], count: int, seed: int = 0) -> Iterator[dict]:
     """The ``walls`` line, then the ``layout`` line of ``config`` (default climb.yaml) with ``overrides``."""
     from ..learn.train import resolve
-    from ..terrain.curriculum import curriculum_layout
 
     t = resolve(config or CLIMB, overrides, device="cpu").env.terrain
     yield walls(t.tile_size_m, t.resolution, count, seed)
     t0 = time.perf_counter()
-    scene = curriculum_layout(list(t.kinds), t.rows, t.cols_per_kind, t.tile_size_m, t.resolution, t.seed,
-                              border_m=t.border_m, tile_params=t.tile_params)
+    scene = t.layout()
     yield {"bench": "terrain", "case": "layout", "config": str(config or CLIMB.relative_to(CLIMB.parents[2])),
            "kinds": list(t.kinds), "tiles": t.rows * len(t.kinds) * t.cols_per_kind, "resolution_m": t.resolution,
            "samples": int(scene.heightfield.heights.size), "boxes": len(scene.boxes),

@@ -172,6 +172,13 @@ class TerrainConfig:
     """Generator keywords per kind, as ``{boxes_climb: {top_max_m: 0.6}}`` (the defaults of
     ``quadwarp.terrain.generators`` for the others)."""
 
+    def layout(self):
+        """The terrain scene these fields describe (``curriculum_layout``): what the env builds."""
+        from ..terrain.curriculum import curriculum_layout
+
+        return curriculum_layout(list(self.kinds), self.rows, self.cols_per_kind, self.tile_size_m, self.resolution,
+                                 self.seed, border_m=self.border_m, tile_params=self.tile_params)
+
 
 @dataclass
 class CurriculumConfig:

@@ -87,11 +87,7 @@ class LocomotionEnv(EnvBase):
 
             check_map_config(cfg.map)
         if scene is None:
-            from ..terrain.curriculum import curriculum_layout
-
-            t = cfg.terrain
-            scene = curriculum_layout(list(t.kinds), t.rows, t.cols_per_kind, t.tile_size_m, t.resolution, t.seed,
-                                      border_m=t.border_m, tile_params=t.tile_params)
+            scene = cfg.terrain.layout()
         self.cfg, self.scene = cfg, scene
         n = cfg.num_envs
         self.sim = sim = LocomotionSim(scene, n, cfg.sim)
