@@ -26,7 +26,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from quadwarp.fileio import atomic_write, finite_or_none, write_bytes_atomic  # noqa: E402
+from quadwarp.fileio import atomic_write, emit_json, finite_or_none  # noqa: E402
 
 METRICS = {
     "final_mean_return": lambda s, who: s[who]["final_mean_return"],
@@ -201,10 +201,7 @@ def main(argv: list[str] | None = None) -> dict:
                     help="a settings key (dotted, e.g. ppo.clip_grad_per_network) allowed to differ between runs")
     args = ap.parse_args(argv)
     result = aggregate(args.dirs, set(args.allow_differing))
-    text = json.dumps(finite_or_none(result), indent=2)
-    print(text)
-    if args.out:
-        write_bytes_atomic(args.out, (text + "\n").encode())
+    emit_json(finite_or_none(result), args.out, indent=2)
     if args.plot:
         plot(result, args.plot)
     return result

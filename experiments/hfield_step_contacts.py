@@ -134,13 +134,10 @@ def main(argv: list[str] | None = None) -> dict:
         for s, geom in geoms.items():
             res[s] = compare(step_model(mj, terrain, geom, args.height, args.sample), poses, args.device)
             print(f"[{terrain}] {s}: {json.dumps(res[s])}", file=sys.stderr, flush=True)
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.out:
-        sys.path.insert(0, str(REPO))
-        from quadwarp.fileio import write_bytes_atomic
+    sys.path.insert(0, str(REPO))
+    from quadwarp.fileio import emit_json
 
-        write_bytes_atomic(args.out, (text + "\n").encode())
+    emit_json(out, args.out, indent=1)
     return out
 
 

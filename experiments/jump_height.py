@@ -14,7 +14,6 @@ unlearned.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -74,12 +73,9 @@ def main(argv: list[str] | None = None) -> dict:
         rows.append(jump(d, args.device))
         print(f"jump_height: damping {d}: rise {rows[-1]['rise_m']} m", file=sys.stderr, flush=True)
     result = {"device": args.device, "jumps": rows}
-    text = json.dumps(result, indent=1)
-    if args.out is not None:
-        from quadwarp.fileio import write_bytes_atomic
+    from quadwarp.fileio import emit_json
 
-        write_bytes_atomic(args.out, (text + "\n").encode())
-    print(text)
+    emit_json(result, args.out, indent=1)
     return result
 
 

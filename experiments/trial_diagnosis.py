@@ -22,7 +22,6 @@ World w is trial w % trials of parameter w // trials.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -219,7 +218,7 @@ def flag_names(bits: int) -> list[str]:
 
 def main(argv: list[str] | None = None) -> dict:
     from quadwarp.eval.skills import evaluate_skills
-    from quadwarp.fileio import write_bytes_atomic
+    from quadwarp.fileio import emit_json
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", default=str(REPO / "checkpoints" / "climb" / "policy.pt"))
@@ -303,10 +302,7 @@ def main(argv: list[str] | None = None) -> dict:
                                "by_outcome": clearance_by_outcome(rows["shortfall"], live, outcomes,
                                                                   max(1, round(LAST_S / log.dt)))},
            "diverged": worlds}
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.out:
-        write_bytes_atomic(args.out, (text + "\n").encode())
+    emit_json(out, args.out, indent=1)
     return out
 
 

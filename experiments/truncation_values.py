@@ -13,7 +13,6 @@ mean / std / min / max, overall and by cause (time-out; the terrain's edge or a 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -75,12 +74,9 @@ def main(argv: list[str] | None = None) -> dict:
                                "p99": float(np.quantile(e, 0.99))},
               "truncation_value_gap": gap_stats(d),
               "by_cause": {"time_out": gap_stats(d[k]), "terrain_edge_or_non_finite": gap_stats(d[~k])}}
-    text = json.dumps(result, indent=2)
-    if args.out:
-        from quadwarp.fileio import write_bytes_atomic
+    from quadwarp.fileio import emit_json
 
-        write_bytes_atomic(args.out, (text + "\n").encode())
-    print(text)
+    emit_json(result, args.out, indent=2)
     return result
 
 

@@ -39,6 +39,17 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
     return Path(path)
 
 
+def emit_json(obj, out: str | os.PathLike | None = None, indent: int | None = None) -> str:
+    """A command's JSON result: written to ``out`` atomically where given, then printed; returns the text."""
+    import json
+
+    text = json.dumps(obj, indent=indent)
+    if out:
+        write_bytes_atomic(out, (text + "\n").encode())
+    print(text)
+    return text
+
+
 def atomic_torch_save(obj, path: str | os.PathLike) -> Path:
     """``torch.save`` to ``path`` atomically; returns the path."""
     import torch

@@ -284,7 +284,13 @@ def test_resolve_checkpoint_finds_the_config_of_a_run_or_a_kept_folder(tmp_path)
     kept = tmp_path / "checkpoints" / "leap"  # quadwarp.learn.keep: policy.pt and config.yaml side by side
     kept.mkdir(parents=True)
     (kept / "policy.pt").write_text("x")
-    assert S.resolve_checkpoint(kept / "policy.pt") == (kept / "policy.pt", None)
+    with pytest.raises(FileNotFoundError, match="no config.yaml for .*--config"):  # not the default env's numbers
+        S.resolve_checkpoint(kept / "policy.pt")
+    (tmp_path / "climb.yaml").write_text("x")
+    assert S.resolve_checkpoint(kept / "policy.pt", tmp_path / "climb.yaml") == (kept / "policy.pt",
+                                                                                   tmp_path / "climb.yaml")
+    with pytest.raises(FileNotFoundError, match="config: no file"):
+        S.resolve_checkpoint(kept / "policy.pt", tmp_path / "nope.yaml")
     (kept / "config.yaml").write_text("x")
     assert S.resolve_checkpoint(kept / "policy.pt") == (kept / "policy.pt", kept / "config.yaml")
     with pytest.raises(FileNotFoundError):
@@ -354,7 +360,8 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert result["worlds"] == 2 and list(result["skills"]) == ["leap"]
     assert result["iteration"] == trainer.iteration  # the report names what it evaluated
-    head = f"checkpoint `{run / 'checkpoints' / 'latest.pt'}` (iteration {trainer.iteration}),"
+    assert result["config"] == str(run / "config.yaml")  # the env it ran in: the run's
+    head = f"checkpoint `{run / 'checkpoints' / 'latest.pt'}` (iteration {trainer.iteration}) in `{result['config']}`,"
     assert head in (out / "skills.md").read_text()
     rows = result["skills"]["leap"]["results"]
     assert [r["param"] for r in rows] == [0.2, 0.45] and all(r["trials"] == 1 for r in rows)

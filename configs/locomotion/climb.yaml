@@ -30,7 +30,8 @@ env:
   commands:
     resampling_time_s: 10.0
     lin_vel_x: [-0.75, 1.0]   # forward-biased; backward for Climb-Back, whose eval commands -0.675 m/s (-0.75 x
-                             # 0.9); [-0.6, 1.0] to 8243 (7/100 at 0.25 m; 2026-12-24e)
+                             # 0.9); [-0.6, 1.0] to 8243 (7/100 at 0.25 m; 2026-12-24e). On a 0.05 m block 11700
+                             # walks back at 0.33-0.41 m/s, the walking policy 0.61-0.71 (experiments/backward_speed.py)
     lin_vel_y: [-0.3, 0.3]
     ang_vel_z: [-1.0, 1.0]
     heading: [-3.141592653589793, 3.141592653589793]
@@ -91,8 +92,9 @@ env:
   terrain:
     kinds: [enclosure, boxes_climb]   # the enclosure walls are height field, whose steep faces MuJoCo Warp (3.17
                              # and 4.2) collides the legs with up to the wall's height too deep, where a box face
-                             # is exact (experiments/hfield_step_contacts.py, 2026-12-24k); untried: boxes_climb
-                             # alone (its overrides: experiments/README.md, "Next session" step 2)
+                             # is exact (experiments/hfield_step_contacts.py, 2026-12-24k); boxes_climb alone
+                             # (1403 iterations from 11700, 2026-12-25): at 0.45 m its snapshots pass 179-185/200
+                             # on the box (11700 181) and 96-126 on the height-field block (149; seeds 0+1): not kept
     tile_params:             # wall / box tops 0.85-1 times 0.1 + 0.45 * difficulty: rows 7-9 (the hard_fraction
                              # worlds') span 0.38-0.55 m, around Table III's 0.45 m. To 2026-12-24 (the kept 8243)
                              # 0.6-1 times 0.1 + 0.5 * difficulty (top_max_m 0.6, top_min_frac 0.6; last row

@@ -30,6 +30,9 @@ def register(sub) -> None:
                     "the clip or whose torque sat at the limit.")
     s.add_argument("path", metavar="RUN_OR_CHECKPOINT", help="a run folder of quadwarp train (its latest.pt) or a .pt")
     s.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted path (env.*, ppo.*)")
+    s.add_argument("--config", default=None, metavar="YAML",
+                   help="the env config the policy trained in, where no config.yaml lies beside the checkpoint or "
+                        "in its run folder (default: that config.yaml)")
     s.add_argument("--skill", default="all", choices=["crawl", "climb", "leap", "leap-stop", "climb-back", "all"],
                    help="scenario (default: all)")
     s.add_argument("--trials", type=positive_int, default=10, help="worlds per skill and parameter (default: 10)")
@@ -112,13 +115,13 @@ def run_skills(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     if args.action_std is not None and not args.sample_actions:
         parser.error("--action-std needs --sample-actions")
     skills = skill_list(args.skill)
-    ckpt, _ = resolve_checkpoint(args.path)
+    ckpt, cfg = resolve_checkpoint(args.path, args.config)
     params = {s: list(args.params) for s in skills} if args.params else None
     result = evaluate_skills(ckpt, skills, args.trials, args.device, args.seed, args.speed, args.time_limit,
                              params, not args.no_domain_rand, args.overrides, args.record,
                              contacts_fail=not args.contacts_allowed, block_boxes=args.block_boxes,
                              resolution=args.resolution, sample_actions=args.sample_actions,
-                             action_std=args.action_std)
+                             action_std=args.action_std, config=cfg)
     result["report"] = {k: str(v) for k, v in write_report(result, _report_dir(args, ckpt, "eval_skills")).items()}
     print(json.dumps(result))
     return 0
@@ -140,7 +143,7 @@ def run_rows(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from ..eval.rows import evaluate_rows, write_rows_report
     from ..eval.skills import resolve_checkpoint
 
-    ckpt, _ = resolve_checkpoint(args.path)
+    ckpt, _ = resolve_checkpoint(args.path, args.config)
     result = evaluate_rows(ckpt, args.per_row, args.device, args.seed, args.speed, args.time, args.domain_rand,
                            args.overrides, args.config, args.commands)
     result["report"] = {k: str(v) for k, v in write_rows_report(result, _report_dir(args, ckpt, "eval_rows")).items()}

@@ -65,8 +65,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
         raise ValueError(f"commands must be one of {', '.join(COMMANDS)}, got {commands!r}")
     train = commands == "train"
     t0 = time.perf_counter()
-    ckpt, cfg_path = resolve_checkpoint(checkpoint)
-    cfg_path = Path(config) if config is not None else cfg_path
+    ckpt, cfg_path = resolve_checkpoint(checkpoint, config)
     base = ["env.curriculum.enabled=true", "env.curriculum.hard_fraction=0.0"]  # every world on the row it is put on
     cfg = eval_config(cfg_path, None, device, seed, domain_rand, [*base, *(overrides or [])],
                       always_terminating=(), long_episodes=not train, hard_dynamics=False)
@@ -140,7 +139,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
                          "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures,
                          "by_kind": by_kind, "curriculum": move_counts(moves_np[w], counted_np[w])})
     return {"checkpoint": str(ckpt), "iteration": checkpoint_iteration(ckpt),
-            "config": None if cfg_path is None else str(cfg_path), "device": str(env.device),
+            "config": str(cfg_path), "device": str(env.device),
             "kinds": list(cfg.env.terrain.kinds), "rows": rows,
             "per_row": per_row, "seed": seed, "commands": commands, "speed_mps": None if train else float(speed),
             "time_s": steps * env.step_dt,

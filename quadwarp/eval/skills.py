@@ -268,15 +268,28 @@ class ScriptedCommands:
         self.failed |= fail | timeout
 
 
-def resolve_checkpoint(path: str | Path) -> tuple[Path, Path | None]:
-    """(checkpoint, config.yaml or None) of a run folder (its latest checkpoint) or of a checkpoint file: the config
-    beside it (a kept folder, ``checkpoints/<skill>/``) or in the run folder above its ``checkpoints/``."""
+def resolve_checkpoint(path: str | Path, config: str | Path | None = None) -> tuple[Path, Path]:
+    """(checkpoint, config) of a run folder (its latest checkpoint) or of a checkpoint file: ``config`` where given
+    (an experiment YAML or another run's config.yaml), else the config.yaml beside it (a kept folder,
+    ``checkpoints/<skill>/``) or in the run folder above its ``checkpoints/``. A checkpoint with none raises: its
+    policy would run in the default env (another action clip, observation set, ...) and give wrong numbers with no
+    error (2026-12-25: iteration 11700 passed 52/100 at 0.45 m from a copy without its config.yaml, 95 with it)."""
     path = Path(path)
     ckpt = path / "checkpoints" / "latest.pt" if path.is_dir() else path
     if not ckpt.is_file():
         raise FileNotFoundError(ckpt)
-    near = [path / "config.yaml"] if path.is_dir() else [ckpt.parent / "config.yaml", ckpt.parent.parent / "config.yaml"]
-    return ckpt, next((c for c in near if c.is_file()), None)
+    if config is not None:
+        if not Path(config).is_file():
+            raise FileNotFoundError(f"config: no file at {config}")
+        return ckpt, Path(config)
+    near = [path / "config.yaml"] if path.is_dir() else [ckpt.parent / "config.yaml",
+                                                          ckpt.parent.parent / "config.yaml"]
+    found = next((c for c in near if c.is_file()), None)
+    if found is None:
+        raise FileNotFoundError(f"no config.yaml for {ckpt} (looked at {', '.join(str(c) for c in near)}): the policy "
+                                "needs the env it trained in; put the run's config.yaml beside it or pass --config "
+                                "YAML")
+    return ckpt, found
 
 
 def eval_config(cfg_path: Path | None, num_envs: int | None, device: str | None, seed: int, domain_rand: bool = True,
@@ -315,6 +328,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                     overrides: list[str] | None = None, record: str | Path | None = None,
                     contacts_fail: bool = True, block_boxes: bool = False, resolution: float | None = None,
                     sample_actions: bool = False, action_std: float | None = None,
+                    config: str | Path | None = None,
                     on_step: Callable[[Any, ScriptedCommands], None] | None = None) -> dict[str, Any]:
     """Run ``trials`` worlds per (skill, parameter) at once in one env; returns the results as JSON-ready dict.
     ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it. Diagnoses, not the protocol:
@@ -325,9 +339,10 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     ``on_step(env, script)``, which sees each policy step's state after the script's update
     (``experiments/trial_diagnosis.py``).
 
-    The env is the run's (its config.yaml, else the defaults) on the :func:`skill_scene` of the selected lanes, with
-    fixed spawns ``SPAWN_GAP_M`` before each obstacle (seeded y jitter +-0.1 m, yaw +-0.05 rad), commands set from
-    outside (forward at ``speed``, target heading 0) and seeded domain randomization unless ``domain_rand`` is off.
+    The env is the run's (its config.yaml, or ``config``: :func:`resolve_checkpoint`) on the :func:`skill_scene` of
+    the selected lanes, with fixed spawns ``SPAWN_GAP_M`` before each obstacle (seeded y jitter +-0.1 m, yaw +-0.05
+    rad), commands set from outside (forward at ``speed``, target heading 0) and seeded domain randomization unless
+    ``domain_rand`` is off.
     """
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -338,7 +353,7 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
     if action_std is not None and not (sample_actions and action_std > 0.0):
         raise ValueError(f"action_std ({action_std!r}) needs sample_actions and a positive value")
     t0 = time.perf_counter()
-    ckpt, cfg_path = resolve_checkpoint(checkpoint)
+    ckpt, cfg_path = resolve_checkpoint(checkpoint, config)
     lanes_spec = [(s, float(p)) for s in skills for p in (params or {}).get(s, PARAMS[s])]
     scene = skill_scene(lanes_spec, seed, RESOLUTION_M if resolution is None else resolution, block_boxes=block_boxes)
     lanes = scene_lanes(scene)
@@ -411,8 +426,8 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                                  "at_failure": failure_summary(end_state[w & ~success], lane.near_x),
                                  "at_obstacle": effort.summary(w),
                                  "by_factor": {f: factor_split(success[w], v[w]) for f, v in factors.items()}})
-    return {"checkpoint": str(ckpt), "iteration": checkpoint_iteration(ckpt), "device": str(env.device), "worlds": n,
-            "trials": trials, "seed": seed,
+    return {"checkpoint": str(ckpt), "iteration": checkpoint_iteration(ckpt), "config": str(cfg_path),
+            "device": str(env.device), "worlds": n, "trials": trials, "seed": seed,
             "speed_mps": speed, "time_limit_s": time_limit_s, "domain_rand": bool(domain_rand),
             "contacts_fail": bool(contacts_fail), "block_boxes": bool(block_boxes),
             "sample_actions": bool(sample_actions), "action_std": action_std,
@@ -485,9 +500,11 @@ def start_report(result: dict[str, Any], out: str | Path, stem: str) -> dict[str
 
 
 def checkpoint_text(result: dict[str, Any]) -> str:
-    """A report header's checkpoint: its path, and the iteration it was saved at where the result has one."""
-    it = result.get("iteration")
-    return f"checkpoint `{result['checkpoint']}`" + ("" if it is None else f" (iteration {it})")
+    """A report header's checkpoint: its path, the iteration it was saved at and the env config it ran in, where
+    the result has them."""
+    it, cfg = result.get("iteration"), result.get("config")
+    return (f"checkpoint `{result['checkpoint']}`" + ("" if it is None else f" (iteration {it})")
+            + ("" if cfg is None else f" in `{cfg}`"))
 
 
 def overrides_lines(result: dict[str, Any]) -> list[str]:

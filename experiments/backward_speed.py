@@ -1,0 +1,96 @@
+"""How fast policies walk back in the Climb-Back trials of ``quadwarp eval skills``: the base's forward speed
+(world frame, the lane's +x) by time since the trial crossed the block, beside the command (-0.75 x the forward
+speed). A trial passes when it is 1 m behind its crossing point 3 s after it, so a policy that walks back at half
+the command misses on flat ground too; comparing with the walking policy tells a skill lost in training from one
+never learnt.
+
+    python experiments/backward_speed.py [--checkpoints checkpoints/climb/policy.pt checkpoints/walk/policy.pt]
+        [--params 0.05] [--trials 100] [--seed 0] [--bin 0.5] [--device cpu] [--out FILE.json] [KEY=VALUE ...]
+
+Prints JSON: per checkpoint, its Climb-Back successes and walked-back distance, and per --bin seconds of the
+backward phase, the mean forward speed of the trials still live and how many there were.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+
+def speed_by_time(back_steps: np.ndarray, vx: np.ndarray, counted: np.ndarray, steps_per_bin: int,
+                  bins: int) -> tuple[list[float | None], list[int]]:
+    """Mean of ``vx`` (steps, N) over the counted world-steps whose backward-phase step (``back_steps``, 1 at the
+    phase's first step, 0 before it) falls in each bin of ``steps_per_bin``; and the worlds in each bin's first
+    step. ``counted`` (steps, N): the world-steps to include (the trial live into the step)."""
+    total, n = np.zeros(bins), np.zeros(bins)
+    m = counted & (back_steps > 0) & (back_steps <= bins * steps_per_bin)
+    b = (back_steps[m] - 1) // steps_per_bin
+    np.add.at(total, b, vx[m])
+    np.add.at(n, b, 1)
+    worlds = [int((counted & (back_steps == 1 + k * steps_per_bin)).sum()) for k in range(bins)]
+    return [round(float(t / c), 3) if c else None for t, c in zip(total, n)], worlds
+
+
+def main(argv: list[str] | None = None) -> dict:
+    from quadwarp.eval.skills import BACK_TIME_S, evaluate_skills
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--checkpoints", nargs="+", default=[str(REPO / "checkpoints" / "climb" / "policy.pt"),
+                                                          str(REPO / "checkpoints" / "walk" / "policy.pt")])
+    ap.add_argument("--params", type=float, nargs="+", default=[0.05], help="block heights [m] (default: 0.05)")
+    ap.add_argument("--trials", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--speed", type=float, default=0.9, help="forward command [m/s] (default: 0.9)")
+    ap.add_argument("--bin", type=float, default=0.5, help="seconds a bin (default: 0.5)")
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--out", default=None, help="also write the JSON here")
+    ap.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
+    args = ap.parse_args(argv)
+    if args.trials < 1 or args.bin <= 0 or args.speed <= 0:
+        ap.error("--trials must be at least 1, --bin and --speed positive")
+
+    out = {"params": args.params, "trials": args.trials, "seed": args.seed, "command_mps": -0.75 * args.speed,
+           "bin_s": args.bin, "policies": []}
+    for ckpt in args.checkpoints:
+        rows: dict[str, list] = {"back": [], "vx": [], "counted": [], "done": [], "dt": []}
+
+        def log(env, script):
+            rows["dt"] = [env.step_dt]
+            rows["back"].append(script.back_steps.cpu().numpy().copy())
+            rows["vx"].append(env.sim.base_lin_vel_w[:, 0].cpu().numpy().copy())
+            done = script.done.cpu().numpy().copy()
+            prev = rows["done"][-1] if rows["done"] else np.zeros_like(done)
+            rows["done"].append(done)
+            rows["counted"].append(~prev)  # live into this step: its trial ends at it at the earliest
+
+        res = evaluate_skills(ckpt, ["climb-back"], trials=args.trials, device=args.device, seed=args.seed,
+                              speed=args.speed, params={"climb-back": args.params}, overrides=args.overrides,
+                              on_step=log)
+        dt = rows["dt"][0]  # the policy step [s]
+        per_bin = max(1, round(args.bin / dt))
+        bins = int(np.ceil(BACK_TIME_S / (per_bin * dt) - 1e-9))
+        back, vx, counted = (np.stack(rows[k]) for k in ("back", "vx", "counted"))
+        by_param = []
+        for k, r in enumerate(res["skills"]["climb-back"]["results"]):
+            w = slice(k * args.trials, (k + 1) * args.trials)
+            speed, worlds = speed_by_time(back[:, w], vx[:, w], counted[:, w], per_bin, bins)
+            by_param.append({"param": r["param"], "successes": r["successes"], "trials": r["trials"],
+                             "crossed": r["crossed"], "walked_back_m": r["mean_back_m"],
+                             "speed_mps_by_bin": speed, "worlds_by_bin": worlds})
+        out["policies"].append({"checkpoint": str(ckpt), "iteration": res["iteration"], "results": by_param})
+        print(f"backward_speed: {ckpt} done", file=sys.stderr)
+    from quadwarp.fileio import emit_json
+
+    emit_json(out, args.out)
+    return out
+
+
+if __name__ == "__main__":
+    main()
