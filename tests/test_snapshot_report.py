@@ -42,3 +42,14 @@ def test_report_names_a_misnamed_folder(tmp_path):
     _eval(tmp_path, "latest", {0.30: (1, 4)})
     with pytest.raises(ValueError, match="eval_<iteration>"):
         snapshots.collect(tmp_path, ARGS)
+
+
+def test_a_tag_set_is_reported_apart_from_the_run_s_own(tmp_path, capsys):
+    snaps = tmp_path / "RUN" / "snapshots"  # eval_snapshots.sh with TAG=boxes: RUN/snapshots/boxes/eval_<it>/
+    _eval(snaps, 100, {0.45: (3, 4)})
+    _eval(snaps / "boxes", 100, {0.45: (4, 4)}, args=ARGS + " --block-boxes")
+    assert snapshots.collect(snaps, ARGS) == [(100, "climb", {0.45: (3, 4)})]  # the set in it is not read
+    assert snapshots.main([str(snaps / "boxes"), ARGS + " --block-boxes"]) == 0
+    boxes = snaps / "boxes"
+    assert "| 100 | climb | 4/4 |" in (boxes / "eval.md").read_text() and (boxes / "eval.png").is_file()
+    assert not (snaps / "eval.md").exists()

@@ -79,7 +79,8 @@ def plot(rows: list[Row], path: str | Path, title: str = "") -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("folder", help="RUN/snapshots, holding eval_<iteration>/ folders")
+    ap.add_argument("folder", help="RUN/snapshots (or a TAG set in it, RUN/snapshots/TAG), holding eval_<iteration>/ "
+                                   "folders")
     ap.add_argument("args", help="the eval skills arguments the evaluations were made with (their args file)")
     a = ap.parse_args(argv)
     folder = Path(a.folder)
@@ -93,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     tmp = folder / "eval.md.tmp"
     tmp.write_text(text)
     tmp.replace(folder / "eval.md")
-    plot(rows, folder / "eval.png", title=f"({folder.parent.name})")
+    run = folder.parent if folder.name == "snapshots" else folder.parent.parent  # a TAG set: RUN/snapshots/TAG
+    plot(rows, folder / "eval.png", title=f"({run.name})" if run is folder.parent else f"({run.name}, {folder.name})")
     print(text, end="")
     return 0
 
