@@ -59,24 +59,23 @@ def main(argv: list[str] | None = None) -> dict:
     out = {"params": args.params, "trials": args.trials, "seed": args.seed, "command_mps": -0.75 * args.speed,
            "bin_s": args.bin, "policies": []}
     for ckpt in args.checkpoints:
-        rows: dict[str, list] = {"back": [], "vx": [], "counted": [], "done": [], "dt": []}
+        rows: dict[str, list] = {"back": [], "vx": [], "done": []}
+        envs = []
 
         def log(env, script):
-            rows["dt"] = [env.step_dt]
+            envs[:] = [env]
             rows["back"].append(script.back_steps.cpu().numpy().copy())
             rows["vx"].append(env.sim.base_lin_vel_w[:, 0].cpu().numpy().copy())
-            done = script.done.cpu().numpy().copy()
-            prev = rows["done"][-1] if rows["done"] else np.zeros_like(done)
-            rows["done"].append(done)
-            rows["counted"].append(~prev)  # live into this step: its trial ends at it at the earliest
+            rows["done"].append(script.done.cpu().numpy().copy())
 
         res = evaluate_skills(ckpt, ["climb-back"], trials=args.trials, device=args.device, seed=args.seed,
                               speed=args.speed, params={"climb-back": args.params}, overrides=args.overrides,
                               on_step=log)
-        dt = rows["dt"][0]  # the policy step [s]
+        dt = envs[0].step_dt  # the policy step [s]
         per_bin = max(1, round(args.bin / dt))
         bins = int(np.ceil(BACK_TIME_S / (per_bin * dt) - 1e-9))
-        back, vx, counted = (np.stack(rows[k]) for k in ("back", "vx", "counted"))
+        back, vx, done = (np.stack(rows[k]) for k in ("back", "vx", "done"))
+        counted = ~np.vstack([np.zeros_like(done[:1]), done[:-1]])  # live into the step: a trial ends at it at most
         by_param = []
         for k, r in enumerate(res["skills"]["climb-back"]["results"]):
             w = slice(k * args.trials, (k + 1) * args.trials)

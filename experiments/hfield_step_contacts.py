@@ -9,8 +9,8 @@ centre 1-5 cm before the face at a random height, a random orientation), the sam
 pose, the deepest contact MuJoCo C finds (``mj_forward``) and the deepest MuJoCo Warp finds (``mujoco_warp.forward``
 on the same model and state). Prints JSON: per terrain and shape, how many poses Warp's deepest contact is over
 ``BAD_M`` deeper than C's, and the deepest of each; the same for the poses C finds touching at most ``BAD_M`` deep
-(``shallow_*``: what a robot meets when its leg brushes the face). A contact far deeper than the shapes overlap is an impulse that
-throws the robot: ``experiments/trial_diagnosis.py``'s ``deep_pairs`` shows where the trials met one.
+(``shallow_*``: what a robot meets when its leg brushes the face). A contact far deeper than the shapes overlap is
+an impulse that throws the robot: ``experiments/trial_diagnosis.py``'s ``deep_pairs`` shows where the trials met one.
 
 The cause (mujoco-warp 3.17 and 4.2): where GJK's or EPA's answer lies on a height-field prism's side,
 ``mujoco_warp/_src/collision_gjk.py`` (``_inflate``'s ``is_side`` branch and EPA's "correct witness points for hfield
@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
 GO2 = REPO / "quadwarp" / "assets" / "go2" / "go2.xml"
 SHAPES = {"foot": "FL_foot", "calf": "FL_calf_shape", "thigh": "FL_thigh_shape", "hip": "FL_hip_shape"}
 BAD_M = 0.02
@@ -134,7 +136,6 @@ def main(argv: list[str] | None = None) -> dict:
         for s, geom in geoms.items():
             res[s] = compare(step_model(mj, terrain, geom, args.height, args.sample), poses, args.device)
             print(f"[{terrain}] {s}: {json.dumps(res[s])}", file=sys.stderr, flush=True)
-    sys.path.insert(0, str(REPO))
     from quadwarp.fileio import emit_json
 
     emit_json(out, args.out, indent=1)

@@ -3,6 +3,7 @@ values."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
@@ -41,8 +42,6 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
 
 def emit_json(obj, out: str | os.PathLike | None = None, indent: int | None = None) -> str:
     """A command's JSON result: written to ``out`` atomically where given, then printed; returns the text."""
-    import json
-
     text = json.dumps(obj, indent=indent)
     if out:
         write_bytes_atomic(out, (text + "\n").encode())
