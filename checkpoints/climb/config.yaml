@@ -24,7 +24,7 @@ env:
   commands:
     resampling_time_s: 10.0
     lin_vel_x:
-    - -0.75
+    - -1.0
     - 1.0
     lin_vel_y:
     - -0.3
@@ -42,7 +42,7 @@ env:
     track_lin_vel_xy:
       weight: 1.0
       params:
-        sigma: 0.5
+        sigma: 0.25
     track_ang_vel_z:
       weight: 0.5
       params:
@@ -213,7 +213,7 @@ ppo:
   log_interval: 10
   tensorboard: true
   init_from: /work/main/checkpoints/climb/policy.pt
-  init_std: 0.3
+  init_std: null
   init_curriculum: true
   cuda_graph: true
   fused_adam: true

@@ -2,7 +2,7 @@
 # curriculum rows raise the upper surface, top height 0.1 + 0.45 * difficulty (0.85-1 times that; last row 0.55 m;
 # Table III 0.45 m), a quarter of the worlds always on the last three rows; both tiles close the start in (a wall, a
 # ring of boxes). No base-height target and softer vertical-velocity / tilt penalties (climbing needs both);
-# forward-biased commands with some backward ones (Climb-Back).
+# commands forward and backward to 1 m/s, as walk.yaml's (Climb-Back).
 # Train: quadwarp train configs/locomotion/climb.yaml [KEY=VALUE ...]; evaluate: quadwarp eval skills RUN_DIR --skill climb
 env:
   num_envs: 4096
@@ -29,9 +29,10 @@ env:
 
   commands:
     resampling_time_s: 10.0
-    lin_vel_x: [-0.75, 1.0]   # forward-biased; backward for Climb-Back, whose eval commands -0.675 m/s (-0.75 x
-                             # 0.9); [-0.6, 1.0] to 8243 (7/100 at 0.25 m; 2026-12-24e). On a 0.05 m block 11700
-                             # walks back at 0.33-0.41 m/s, the walking policy 0.61-0.71 (experiments/backward_speed.py)
+    lin_vel_x: [-1.0, 1.0]    # walk.yaml's range; Climb-Back commands -0.675 m/s (-0.75 x 0.9). [-0.75, 1.0] to
+                             # 11700, [-0.6, 1.0] to 8243; on a 0.05 m block 11700 walked back at 0.33-0.41 m/s,
+                             # the walking policy 0.61-0.71 (experiments/backward_speed.py); from 11700 with sigma
+                             # 0.25 below (2026-12-25b) Climb-Back at 0.25 m went 6 -> 70/100 by 12500
     lin_vel_y: [-0.3, 0.3]
     ang_vel_z: [-1.0, 1.0]
     heading: [-3.141592653589793, 3.141592653589793]
@@ -40,10 +41,10 @@ env:
     min_lin_vel: 0.2
 
   rewards:                   # weights per second (multiplied by the 0.02 s policy step); weight 0 = off
-    track_lin_vel_xy: {weight: 1.0, params: {sigma: 0.5}}   # 0.25 to the kept iteration 4392 (88/100 at 0.35 m,
-                             # 1/100 at 0.40 m; 641 more iterations fell to 69/100 at 0.35 m, 2026-12-22d): a
-                             # pull-up at a face is slow, and slowing costs less now (crawl's first run with the
-                             # same change went 92 -> 95/100 at its mark, 2026-12-22d); untried for climb
+    track_lin_vel_xy: {weight: 1.0, params: {sigma: 0.25}}  # walk.yaml's; 0.5 from 4392 to 11700 (a pull-up at
+                             # a face is slow, and slowing cost less), which walked back at half the command: 0.25
+                             # from 11700 made 12500, 150 and 186 of 200 at 0.45 m (plain, --block-boxes; 11700 149
+                             # and 181) and Climb-Back 70/100 at 0.25 m (11700 6)
     track_ang_vel_z: {weight: 0.5, params: {sigma: 0.25}}
     lin_vel_z: {weight: -0.5}       # climbing moves the base up
     ang_vel_xy: {weight: -0.05}
