@@ -32,7 +32,7 @@ env:
     lin_vel_x: [-1.0, 1.0]    # walk.yaml's range; Climb-Back commands -0.675 m/s (-0.75 x 0.9). [-0.75, 1.0] to
                              # 11700, [-0.6, 1.0] to 8243; on a 0.05 m block 11700 walked back at 0.33-0.41 m/s,
                              # the walking policy 0.61-0.71 (experiments/backward_speed.py); from 11700 with sigma
-                             # 0.25 below (2026-12-25b) Climb-Back at 0.25 m went 6 -> 70/100 by 12500
+                             # 0.25 below (2026-12-25b) Climb-Back at 0.25 m went 6 -> 65/100 by 12500
     lin_vel_y: [-0.3, 0.3]
     ang_vel_z: [-1.0, 1.0]
     heading: [-3.141592653589793, 3.141592653589793]
@@ -44,7 +44,7 @@ env:
     track_lin_vel_xy: {weight: 1.0, params: {sigma: 0.25}}  # walk.yaml's; 0.5 from 4392 to 11700 (a pull-up at
                              # a face is slow, and slowing cost less), which walked back at half the command: 0.25
                              # from 11700 made 12500, 150 and 186 of 200 at 0.45 m (plain, --block-boxes; 11700 149
-                             # and 181) and Climb-Back 70/100 at 0.25 m (11700 6)
+                             # and 181) and Climb-Back 65/100 at 0.25 m (11700 6)
     track_ang_vel_z: {weight: 0.5, params: {sigma: 0.25}}
     lin_vel_z: {weight: -0.5}       # climbing moves the base up
     ang_vel_xy: {weight: -0.05}
