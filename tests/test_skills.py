@@ -242,7 +242,7 @@ def test_skill_yaml_loads_with_its_terrain(name, kinds):
     assert cfg.env.domain_rand.friction == (0.25, 1.75) and cfg.env.domain_rand.map_latency_s == (0.06, 0.12)
     assert cfg.env.rewards.track_lin_vel_xy.weight > 0 and set(cfg.env.rewards.terms()) <= set(R.REWARDS)
     lo, hi = cfg.env.commands.lin_vel_x
-    assert hi > -lo  # forward-biased
+    assert hi >= -lo > 0  # forward at least as fast as backward, and some backward commands
     # the curriculum rows make the skill harder: first row easy, last row the paper's Table III mark or beyond
     t = curriculum_layout(list(kinds), 3, 1, tile_size_m=4.0, seed=0,
                           tile_params=cfg.env.terrain.tile_params).meta["tiles"]["tile_meta"]
@@ -253,6 +253,7 @@ def test_skill_yaml_loads_with_its_terrain(name, kinds):
     elif name == "climb":
         assert max(m.get("block_height_m", m.get("wall_height_m")) for m in last) >= 0.45
         assert first.get("wall_height_m", first.get("block_height_m")) <= 0.1 + 1e-6
+        assert -lo >= 0.75 * 0.9  # Climb-Back's command (-0.75 x the 0.9 m/s forward speed) is trained
     else:
         assert first["gap_width_m"] <= 0.1 + 1e-6 and last[0]["gap_row_width_m"] >= 0.5
 
