@@ -53,3 +53,8 @@ def test_a_tag_set_is_reported_apart_from_the_run_s_own(tmp_path, capsys):
     boxes = snaps / "boxes"
     assert "| 100 | climb | 4/4 |" in (boxes / "eval.md").read_text() and (boxes / "eval.png").is_file()
     assert not (snaps / "eval.md").exists()
+
+
+def test_the_plot_title_names_the_run_and_a_tag_set():
+    assert snapshots.set_title("runs/20261225-030037/snapshots") == "(20261225-030037)"
+    assert snapshots.set_title("runs/20261225-030037/snapshots/boxes") == "(20261225-030037, boxes)"

@@ -77,6 +77,15 @@ def plot(rows: list[Row], path: str | Path, title: str = "") -> Path:
     return path
 
 
+def set_title(folder: str | Path) -> str:
+    """The plot title's run of a set of evaluations: ``(RUN)`` for ``RUN/snapshots``, ``(RUN, TAG)`` for a TAG set,
+    ``RUN/snapshots/TAG``."""
+    folder = Path(folder)
+    if folder.name == "snapshots":
+        return f"({folder.parent.name})"
+    return f"({folder.parent.parent.name}, {folder.name})"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("folder", help="RUN/snapshots (or a TAG set in it, RUN/snapshots/TAG), holding eval_<iteration>/ "
@@ -94,8 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     tmp = folder / "eval.md.tmp"
     tmp.write_text(text)
     tmp.replace(folder / "eval.md")
-    run = folder.parent if folder.name == "snapshots" else folder.parent.parent  # a TAG set: RUN/snapshots/TAG
-    plot(rows, folder / "eval.png", title=f"({run.name})" if run is folder.parent else f"({run.name}, {folder.name})")
+    plot(rows, folder / "eval.png", title=set_title(folder))
     print(text, end="")
     return 0
 
