@@ -77,14 +77,45 @@ def test_eval_rows_train_commands_report_the_curriculum_move(tmp_path):
         c = r["curriculum"]
         assert c == {"up": 0, "stay": 0, "down": 2} and r["passed"] == 0
         assert r["stopped"] + sum(r["failures"].values()) == 2  # a timeout is no failure
+        assert r["by_command"] == {"forward": {"passed": 0, "trials": 2}}  # lin_vel_x [1, 1]: all forward
     md = (out / "rows.md").read_text()
     assert "the training commands and sampled actions for 0.2 s" in md and "curriculum up / stay / down" in md
+    assert "passed by first command |" in md and "| 0 / 0 / 2 | forward 0/2 |" in md
+
+
+def test_command_split_counts_the_passes_of_each_first_command_sign():
+    import numpy as np
+
+    from quadwarp.eval.rows import command_split
+
+    passed = np.array([True, False, True, True, False])
+    vx = np.array([0.5, -0.3, -0.8, 0.0, 0.9])
+    assert command_split(passed, vx) == {"forward": {"passed": 1, "trials": 2}, "backward": {"passed": 1, "trials": 2},
+                                         "none": {"passed": 1, "trials": 1}}
+    assert command_split(passed[:1], vx[:1]) == {"forward": {"passed": 1, "trials": 1}}  # only the signs there
+
+
+@pytest.mark.slow
+def test_eval_rows_backward_commands_walk_back(tmp_path):
+    # --commands backward: the straight walk with the command's sign flipped; the report says so, and no train split
+    out = tmp_path / "rows"
+    cmd = [sys.executable, "-m", "quadwarp", "eval", "rows", str(WALK), *SMALL, "--per-row", "1", "--time", "1.0",
+           "--speed", "0.6", "--commands", "backward", "--device", "cpu", "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["commands"] == "backward" and result["speed_mps"] == pytest.approx(-0.6)
+    assert all("by_command" not in r for r in result["results"])
+    row0 = result["results"][0]  # the flat first row: 1 s back at 0.6 m/s ends behind the spawn
+    assert row0["mean_advance_m"] < -0.1 and row0["mean_reach_m"] >= -row0["mean_advance_m"] - 1e-6
+    md = (out / "rows.md").read_text()
+    assert "0.6 m/s straight backwards for 1.0 s" in md and "passed by first command" not in md
 
 
 def test_eval_rows_rejects_unknown_commands(tmp_path):
     from quadwarp.eval.rows import evaluate_rows
 
-    with pytest.raises(ValueError, match="commands must be one of straight, train"):
+    with pytest.raises(ValueError, match="commands must be one of straight, backward, train"):
         evaluate_rows(tmp_path / "nope.pt", commands="zigzag")
 
 

@@ -320,6 +320,42 @@ def test_nan_world_is_reset_counted_and_observations_stay_finite(env):
     assert torch.isfinite(env.sim.joint_pos).all() and torch.isfinite(env.sim.body_q).all()
 
 
+def test_backward_fraction_worlds_draw_only_backward_commands_over_the_range():
+    """commands.backward_fraction: that share of the worlds (a fixed set) draws vx from [lin_vel_x[0], 0), the rest
+    from the whole range; the draws run on the env's generator and buffers (LocomotionEnv's methods, no sim)."""
+    from types import SimpleNamespace
+
+    from quadwarp.envs.config import CommandsConfig
+    from quadwarp.envs.locomotion import LocomotionEnv
+
+    n = 4000
+    fake = SimpleNamespace(cfg=SimpleNamespace(commands=CommandsConfig(lin_vel_x=(-0.8, 1.0), backward_fraction=0.25)),
+                           device=torch.device("cpu"), rng=torch.Generator().manual_seed(0),
+                           _cmd_draws=torch.zeros(4, n), _back_vx=torch.zeros(n))
+    fake._backward = LocomotionEnv._backward_worlds(fake, n)
+    assert int(fake._backward.sum()) == 1000
+    vx = []
+    for _ in range(3):
+        LocomotionEnv._draw_commands(fake)
+        vx.append(fake._cmd_draws[0].clone())
+    vx = torch.stack(vx)
+    back, rest = vx[:, fake._backward], vx[:, ~fake._backward]
+    assert (back < 0).all() and back.min() >= -0.8 and back.mean() == pytest.approx(-0.4, abs=0.03)
+    assert rest.min() >= -0.8 and rest.max() <= 1.0 and (rest > 0).float().mean() == pytest.approx(1.0 / 1.8, abs=0.03)
+    assert (fake._cmd_draws[1:].abs() > 0).all()  # vy, yaw rate, heading drawn as before
+    fake.cfg.commands.backward_fraction = 0.0
+    assert LocomotionEnv._backward_worlds(fake, n) is None
+
+
+def test_backward_fraction_is_checked():
+    from quadwarp.envs.config import CommandsConfig
+
+    with pytest.raises(ValueError, match="backward_fraction must lie in"):
+        CommandsConfig(backward_fraction=1.5)
+    with pytest.raises(ValueError, match="needs lin_vel_x to span backwards and forwards"):
+        CommandsConfig(lin_vel_x=(0.0, 1.0), backward_fraction=0.2)
+
+
 @pytest.mark.slow
 def test_commands_are_not_resampled_at_a_time_out(env):
     """A world timing out keeps its command in its final observation (what a truncation bootstraps from); a world

@@ -71,20 +71,25 @@ def register(sub) -> None:
                     "ahead at --speed, and report per row how many passed half a tile (what the curriculum "
                     "promotes for), how many stopped short without terminating, and the termination causes of the "
                     "rest (contact group, tilted, base low), and the curriculum's row change at the end "
-                    "(--commands train: the training commands instead, for one episode). Prints JSON; writes "
-                    "rows.json, rows.md and rows.png.")
+                    "(--commands train: the training commands instead, for one episode, the passes split by the "
+                    "sign of each robot's first forward command; --commands backward: straight backwards at "
+                    "--speed, a backward climb of each row's height). Prints JSON; writes rows.json, rows.md and "
+                    "rows.png.")
     r.add_argument("path", metavar="RUN_OR_CHECKPOINT", help="a run folder of quadwarp train (its latest.pt) or a .pt")
     r.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted path (env.*, ppo.*)")
     r.add_argument("--config", default=None, metavar="YAML",
                    help="the env of this experiment config instead of the run's (e.g. a walking policy on leap.yaml)")
     r.add_argument("--per-row", type=positive_int, default=4, help="robots on each row (default: 4)")
-    r.add_argument("--speed", type=positive_float, default=0.9, help="forward command [m/s] (default: 0.9)")
+    r.add_argument("--speed", type=positive_float, default=0.9,
+                   help="forward (--commands backward: backward) command [m/s] (default: 0.9)")
     r.add_argument("--time", type=positive_float, default=None, metavar="S",
                    help="seconds to walk (default: 8; one episode with --commands train)")
-    r.add_argument("--commands", choices=("straight", "train"), default="straight",
-                   help="straight: --speed straight ahead, deterministic actions (default); train: the env's own "
-                        "commands and sampled actions for one episode, as training gives them, to see where the "
-                        "curriculum moves each row (its up / stay / down column)")
+    r.add_argument("--commands", choices=("straight", "backward", "train"), default="straight",
+                   help="straight: --speed straight ahead, deterministic actions (default); backward: the same "
+                        "straight backwards, into the walls behind the start (Climb-Back's backward climb); train: "
+                        "the env's own commands and sampled actions for one episode, as training gives them, to "
+                        "see where the curriculum moves each row (its up / stay / down column) and how the robots "
+                        "first commanded backwards fare (passed by first command)")
     r.add_argument("--seed", type=int, default=0, help="seed of the spawns, the randomization and the sampled actions")
     r.add_argument("--domain-rand", action="store_true", help="Table I randomization on (default: nominal robot)")
     r.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda:0 if present, else cpu)")

@@ -31,6 +31,17 @@ class CommandsConfig:
     """lambda of paper eq. 3: yaw-rate command per rad of heading error [1/s]."""
     min_lin_vel: float = 0.2
     """xy commands shorter than this are set to zero (standing) [m/s]."""
+    backward_fraction: float = 0.0
+    """Share of the worlds (drawn once, with the env's generator) whose forward command is always backwards: their
+    draws of ``lin_vel_x`` map onto [lin_vel_x[0], 0), so that they meet every wall of a climb tile backwards
+    (Climb-Back's backward climb; ``quadwarp eval rows --commands backward``); 0: none."""
+
+    def __post_init__(self):
+        if not 0.0 <= self.backward_fraction <= 1.0:
+            raise ValueError(f"env.commands.backward_fraction must lie in [0, 1], got {self.backward_fraction!r}")
+        if self.backward_fraction > 0.0 and not self.lin_vel_x[0] < 0.0 < self.lin_vel_x[1]:
+            raise ValueError("env.commands.backward_fraction needs lin_vel_x to span backwards and forwards "
+                             f"(lo < 0 < hi), got {list(self.lin_vel_x)!r}")
 
 
 @dataclass

@@ -267,6 +267,8 @@ class LocomotionEnv(EnvBase):
         self._feet_filt = torch.zeros(n, 4, dtype=torch.bool, device=dev)
         self._cmd_draws = z(4, n)
         """Uniform draws of the last command resampling: vx, vy, yaw rate, heading. Shape: (4, N)."""
+        self._backward = self._backward_worlds(n)
+        self._back_vx = z(n)  # the backward worlds' vx draws, mapped onto [lin_vel_x[0], 0)
         self._policy = z(n, 45)
         self._critic = z(n, 48)
         self._map_obs = z(n, *self.map.shape[1:])
@@ -513,11 +515,26 @@ class LocomotionEnv(EnvBase):
             self._draw_commands()
         self._apply_commands(mask)
 
+    def _backward_worlds(self, n: int) -> torch.Tensor | None:
+        """(N,) bool: the worlds whose forward command ``commands.backward_fraction`` keeps backwards, or None."""
+        frac = self.cfg.commands.backward_fraction
+        if frac <= 0.0:
+            return None
+        back = torch.zeros(n, dtype=torch.bool, device=self.device)
+        back[torch.randperm(n, device=self.device, generator=self.rng)[:round(frac * n)]] = True
+        return back
+
     def _draw_commands(self) -> None:
-        """Fresh uniform draws for every world into ``_cmd_draws`` (eager: it uses the env's generator)."""
+        """Fresh uniform draws for every world into ``_cmd_draws`` (eager: it uses the env's generator); the
+        ``backward_fraction`` worlds' vx draw from [lo, hi) maps onto [lo, 0): lo * (vx - lo) / (hi - lo)."""
         c = self.cfg.commands
         for row, (lo, hi) in zip(self._cmd_draws, (c.lin_vel_x, c.lin_vel_y, c.ang_vel_z, c.heading)):
             row.uniform_(float(lo), float(hi), generator=self.rng)
+        if self._backward is not None:
+            lo, hi = (float(v) for v in c.lin_vel_x)
+            vx = self._cmd_draws[0]
+            self._back_vx.copy_(vx).sub_(lo).mul_(lo / (hi - lo))
+            torch.where(self._backward, self._back_vx, vx, out=vx)
 
     def _apply_commands(self, mask: torch.Tensor) -> None:
         """Worlds in ``mask`` take the last draws as their commands (|v_xy| below ``min_lin_vel`` -> 0) and heading

@@ -2,15 +2,19 @@
 
 The probe builds the run's own env (its config: terrain kinds, rows, terminations) with ``per_row`` robots on every
 curriculum row, walks them straight ahead at a fixed speed and heading, and records per robot the furthest distance
-from its spawn and the first termination with its cause (the env's ``termination_causes``, or "diverged" for a
-world whose physics ran away). A robot that gets past half a tile has done what the curriculum promotes for; one
-that neither gets there nor terminates stopped. This is the question a stalled terrain level asks: does the policy
-fail at a row (and how), or stop in front of it?
+from its spawn (``mean_advance_m``: where its trial ended, along its spawn's facing) and the first termination with
+its cause (the env's ``termination_causes``, or "diverged" for a world whose physics ran away). A robot that gets
+past half a tile has done what the curriculum promotes for; one that neither gets there nor terminates stopped. This
+is the question a stalled terrain level asks: does the policy fail at a row (and how), or stop in front of it?
 
 With ``commands="train"`` the robots get the env's own commands (sampled and resampled as in training) and sampled
 actions instead, for one episode, and each row also reports the curriculum's decision at the end of that episode
 (``curriculum_move``: up, stay or down): whether training's commands, not the terrain, hold the mean row below the
-rows that a straight walk passes.
+rows that a straight walk passes; each row then splits its passes by the sign of each robot's first forward
+command (``by_command``: forward, backward, none), so a row whose backward-commanded robots never cross shows that
+the policy climbs out of the tile only facing the wall. ``commands="backward"`` walks every robot straight
+backwards at ``speed`` instead (deterministic actions): the start's walls, all round it on the climb tiles, then lie
+behind it, so each row asks for a backward climb (Climb-Back's second half) of that row's height.
 """
 
 from __future__ import annotations
@@ -37,7 +41,17 @@ def track_step(reach: torch.Tensor, ended: torch.Tensor, dist: torch.Tensor, ter
     return reach, terminated & ~ended & ~diverged, diverged
 
 
-COMMANDS = ("straight", "train")
+COMMANDS = ("straight", "backward", "train")
+
+
+def command_split(passed: np.ndarray, first_vx: np.ndarray) -> dict[str, dict[str, int]]:
+    """Passes and robots per sign of each robot's first forward command (m/s; 0 below ``min_lin_vel``), the
+    signs that occur only."""
+    out = {}
+    for name, w in (("forward", first_vx > 0), ("backward", first_vx < 0), ("none", first_vx == 0)):
+        if w.any():
+            out[name] = {"passed": int(passed[w].sum()), "trials": int(w.sum())}
+    return out
 
 
 def move_counts(moves: np.ndarray, counted: np.ndarray) -> dict[str, int]:
@@ -53,7 +67,8 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
                   commands: str = "straight") -> dict[str, Any]:
     """Run ``per_row`` robots on each curriculum row of the checkpoint's config (or of ``config``, an experiment
     YAML: e.g. the walking policy a leap run starts from, on the leap curriculum) for ``time_s`` (default 8 s
-    straight, one episode with ``commands="train"``); returns a JSON-ready dict."""
+    straight (backwards with ``commands="backward"``), one episode with ``commands="train"``); returns a
+    JSON-ready dict."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from ..envs.locomotion import LocomotionEnv
@@ -78,13 +93,17 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     env.terrain_level.copy_(row_of)
     td = env.reset()  # no episode has run: the curriculum keeps the rows just set
     policy = load_policy(ckpt, env, cfg.ppo.device)
-    if not train:
-        env.set_commands(torch.tensor([[float(speed), 0.0]]), env.base_yaw.clone())  # straight ahead, as spawned
+    sign = -1.0 if commands == "backward" else 1.0
+    if not train:  # straight ahead (or back), as spawned
+        env.set_commands(torch.tensor([[sign * float(speed), 0.0]]), env.base_yaw.clone())
+    first_vx = env.commands[:, 0].cpu().numpy().copy()  # the commands of the first resampling period
     if time_s is None:
         time_s = float(cfg.env.terminations.episode_length_s) if train else 8.0
     start = env.base_pos_w[:, :2].clone()
+    ahead = torch.stack([torch.cos(env.base_yaw), torch.sin(env.base_yaw)], dim=1)  # each spawn's facing
     n = env.num_envs
     reach = torch.zeros(n, device=env.device)
+    advance = torch.zeros(n, device=env.device)  # along the spawn's facing at the trial's last counted step
     ended = torch.zeros(n, dtype=torch.bool, device=env.device)
     gone = torch.zeros(n, dtype=torch.bool, device=env.device)  # diverged: no curriculum move counted
     moves = torch.zeros(n, dtype=torch.long, device=env.device)
@@ -105,6 +124,8 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
             d = torch.norm(env.base_pos_w[:, :2] - start, dim=1).nan_to_num_(nan=0.0)
             reach, newly, diverged = track_step(reach, ended, d, out["done"].reshape(-1) if train else term,
                                                 env.diverged)
+            along = ((env.base_pos_w[:, :2] - start) * ahead).sum(dim=1).nan_to_num_(nan=0.0)
+            advance = torch.where(ended | diverged, advance, along)  # frozen once the trial ends
             # the row change of an episode ending now (the env resets it only when stepped by a collector)
             moves = torch.where(newly, env.curriculum_moves(), moves)
             idx = torch.nonzero(newly & term).flatten().tolist()
@@ -121,6 +142,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
     moves = torch.where(~ended, env.curriculum_moves(), moves)
     moves_np, counted_np = moves.cpu().numpy(), (~gone).cpu().numpy()
     reach_np = reach.cpu().numpy()
+    advance_np = advance.cpu().numpy()  # negative: behind the spawn
     term_np = np.array([bool(c) for c in cause])
     kind_of = np.array(tiles["kinds"])[env.terrain_col.cpu().numpy()]  # each robot's tile kind (its column's)
     obstacles = row_obstacle_range(tiles)
@@ -136,12 +158,16 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
         rows_out.append({"row": r, "difficulty": round(float(tiles["difficulty"][r]), 4), "obstacles_m": obstacles[r],
                          "passed": int(passed.sum()), "trials": per_row, "pass_rate": float(passed.mean()),
                          "stopped": int((~passed & ~term_np[w]).sum()),
-                         "mean_reach_m": round(float(reach_np[w].mean()), 3), "failures": failures,
+                         "mean_reach_m": round(float(reach_np[w].mean()), 3),
+                         "mean_advance_m": round(float(advance_np[w].mean()), 3), "failures": failures,
                          "by_kind": by_kind, "curriculum": move_counts(moves_np[w], counted_np[w])})
+        if train:
+            rows_out[-1]["by_command"] = command_split(passed, first_vx[w])
     return {"checkpoint": str(ckpt), "iteration": checkpoint_iteration(ckpt),
             "config": str(cfg_path), "device": str(env.device),
             "kinds": list(cfg.env.terrain.kinds), "rows": rows,
-            "per_row": per_row, "seed": seed, "commands": commands, "speed_mps": None if train else float(speed),
+            "per_row": per_row, "seed": seed, "commands": commands,
+            "speed_mps": None if train else sign * float(speed),
             "time_s": steps * env.step_dt,
             "domain_rand": bool(domain_rand), "pass_distance_m": half, "build_s": round(t_build, 2),
             "rollout_s": round(time.perf_counter() - t0 - t_build, 2), "host": host_info(str(env.device)),
@@ -155,22 +181,27 @@ def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path
     paths = start_report(result, out, "rows")
     how = (f"the training commands and sampled actions for {result['time_s']:.1f} s (each robot's first episode)"
            if result.get("commands") == "train" else
-           f"{result['speed_mps']} m/s straight ahead for {result['time_s']:.1f} s")
+           f"{abs(result['speed_mps'])} m/s straight {'backwards' if result['speed_mps'] < 0 else 'ahead'} for "
+           f"{result['time_s']:.1f} s")
+    split = any("by_command" in r for r in result["results"])  # train reports from 2026-12-25c on
     lines = ["# Curriculum rows", "", f"{checkpoint_text(result)}, terrain {', '.join(result['kinds'])}, "
              f"{result['per_row']} robots a row, {how}, passed = beyond {result['pass_distance_m']:.1f} m, "
              f"curriculum = the row change at the episode's end (or now), seed {result['seed']}, "
              f"device {result['device']}", "",
              host_text(result.get("host")), "", *overrides_lines(result),
              "| row | difficulty | obstacles [m] | passed | stopped | reach [m] | failures | passed by kind "
-             "| curriculum up / stay / down |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| curriculum up / stay / down |" + (" passed by first command |" if split else ""),
+             "| --- " * (10 if split else 9) + "|"]
     for r in result["results"]:
         fails = failures_text(r["failures"])
         kinds = ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in r["by_kind"].items())
         c = r["curriculum"]
         span = r.get("obstacles_m")  # none in reports written before 2026-12-24
         span = f"{span[0]:.2f}-{span[1]:.2f}" if span else "-"
+        by_cmd = ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in r.get("by_command", {}).items())
         lines.append(f"| {r['row']} | {r['difficulty']:.2f} | {span} | {r['passed']}/{r['trials']} | {r['stopped']} | "
-                     f"{r['mean_reach_m']:.2f} | {fails} | {kinds} | {c['up']} / {c['stay']} / {c['down']} |")
+                     f"{r['mean_reach_m']:.2f} | {fails} | {kinds} | {c['up']} / {c['stay']} / {c['down']} |"
+                     + (f" {by_cmd or '-'} |" if split else ""))
     paths["md"].write_text("\n".join(lines) + "\n")
 
     import matplotlib
