@@ -62,6 +62,13 @@ def _episode_stats_for(saved: torch.Tensor, saved_names: list[str] | None, names
     return torch.tensor([saved[0].item()] + [by_name.get(k, 0.0) for k in names], dtype=saved.dtype)
 
 
+def random_worlds(n: int, frac: float, rng: torch.Generator) -> torch.Tensor:
+    """(N,) bool on ``rng``'s device: ``round(frac * n)`` worlds, drawn once with ``rng``."""
+    pick = torch.zeros(n, dtype=torch.bool, device=rng.device)
+    pick[torch.randperm(n, device=rng.device, generator=rng)[:round(frac * n)]] = True
+    return pick
+
+
 class LocomotionEnv(EnvBase):
     """N robots, batch_size [N]. Keys: action (N, 12); policy (N, 45), critic (N, 48), map (N, L, nx, ny) heights
     relative to the base [m]; reward (N, 1); done / terminated / truncated (N, 1).
@@ -348,9 +355,7 @@ class LocomotionEnv(EnvBase):
             return None
         if cur.hard_rows > rows:
             raise ValueError(f"env.curriculum.hard_rows is {cur.hard_rows}, the terrain has only {rows} rows")
-        hard = torch.zeros(n, dtype=torch.bool, device=self.device)
-        hard[torch.randperm(n, device=self.device, generator=self.rng)[:round(cur.hard_fraction * n)]] = True
-        return hard
+        return random_worlds(n, cur.hard_fraction, self.rng)
 
     def _with_hard_rows(self, level: torch.Tensor) -> torch.Tensor:
         """``level`` (N,) with every ``hard_fraction`` world on a fresh draw of the last ``hard_rows`` rows."""
@@ -518,11 +523,7 @@ class LocomotionEnv(EnvBase):
     def _backward_worlds(self, n: int) -> torch.Tensor | None:
         """(N,) bool: the worlds whose forward command ``commands.backward_fraction`` keeps backwards, or None."""
         frac = self.cfg.commands.backward_fraction
-        if frac <= 0.0:
-            return None
-        back = torch.zeros(n, dtype=torch.bool, device=self.device)
-        back[torch.randperm(n, device=self.device, generator=self.rng)[:round(frac * n)]] = True
-        return back
+        return random_worlds(n, frac, self.rng) if frac > 0.0 else None
 
     def _draw_commands(self) -> None:
         """Fresh uniform draws for every world into ``_cmd_draws`` (eager: it uses the env's generator); the

@@ -44,14 +44,20 @@ def track_step(reach: torch.Tensor, ended: torch.Tensor, dist: torch.Tensor, ter
 COMMANDS = ("straight", "backward", "train")
 
 
+def pass_counts(passed: np.ndarray, groups: dict[str, np.ndarray]) -> dict[str, dict[str, int]]:
+    """Passes and robots of each group (a bool mask over ``passed``), the groups with robots only."""
+    return {name: {"passed": int(passed[w].sum()), "trials": int(w.sum())} for name, w in groups.items() if w.any()}
+
+
+def passes_text(counts: dict[str, dict[str, int]]) -> str:
+    """``name passed/trials, ...`` of :func:`pass_counts`."""
+    return ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in counts.items())
+
+
 def command_split(passed: np.ndarray, first_vx: np.ndarray) -> dict[str, dict[str, int]]:
     """Passes and robots per sign of each robot's first forward command (m/s; 0 below ``min_lin_vel``), the
     signs that occur only."""
-    out = {}
-    for name, w in (("forward", first_vx > 0), ("backward", first_vx < 0), ("none", first_vx == 0)):
-        if w.any():
-            out[name] = {"passed": int(passed[w].sum()), "trials": int(w.sum())}
-    return out
+    return pass_counts(passed, {"forward": first_vx > 0, "backward": first_vx < 0, "none": first_vx == 0})
 
 
 def move_counts(moves: np.ndarray, counted: np.ndarray) -> dict[str, int]:
@@ -121,10 +127,11 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
             td = policy.actor(td)
             out = env.step(td)["next"]
             term = out["terminated"].reshape(-1)
-            d = torch.norm(env.base_pos_w[:, :2] - start, dim=1).nan_to_num_(nan=0.0)
+            disp = env.base_pos_w[:, :2] - start
+            d = torch.norm(disp, dim=1).nan_to_num_(nan=0.0)
             reach, newly, diverged = track_step(reach, ended, d, out["done"].reshape(-1) if train else term,
                                                 env.diverged)
-            along = ((env.base_pos_w[:, :2] - start) * ahead).sum(dim=1).nan_to_num_(nan=0.0)
+            along = (disp * ahead).sum(dim=1).nan_to_num_(nan=0.0)
             advance = torch.where(ended | diverged, advance, along)  # frozen once the trial ends
             # the row change of an episode ending now (the env resets it only when stepped by a collector)
             moves = torch.where(newly, env.curriculum_moves(), moves)
@@ -153,8 +160,7 @@ def evaluate_rows(checkpoint: str | Path, per_row: int = 4, device: str | None =
         failures: dict[str, int] = {}
         for i in w[~passed & term_np[w]]:
             failures[cause[i]] = failures.get(cause[i], 0) + 1
-        by_kind = {str(k): {"passed": int(passed[kind_of[w] == k].sum()), "trials": int((kind_of[w] == k).sum())}
-                   for k in dict.fromkeys(kind_of[w])}
+        by_kind = pass_counts(passed, {str(k): kind_of[w] == k for k in dict.fromkeys(kind_of[w])})
         rows_out.append({"row": r, "difficulty": round(float(tiles["difficulty"][r]), 4), "obstacles_m": obstacles[r],
                          "passed": int(passed.sum()), "trials": per_row, "pass_rate": float(passed.mean()),
                          "stopped": int((~passed & ~term_np[w]).sum()),
@@ -194,11 +200,11 @@ def write_rows_report(result: dict[str, Any], out: str | Path) -> dict[str, Path
              "| --- " * (10 if split else 9) + "|"]
     for r in result["results"]:
         fails = failures_text(r["failures"])
-        kinds = ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in r["by_kind"].items())
+        kinds = passes_text(r["by_kind"])
         c = r["curriculum"]
         span = r.get("obstacles_m")  # none in reports written before 2026-12-24
         span = f"{span[0]:.2f}-{span[1]:.2f}" if span else "-"
-        by_cmd = ", ".join(f"{k} {v['passed']}/{v['trials']}" for k, v in r.get("by_command", {}).items())
+        by_cmd = passes_text(r.get("by_command", {}))
         lines.append(f"| {r['row']} | {r['difficulty']:.2f} | {span} | {r['passed']}/{r['trials']} | {r['stopped']} | "
                      f"{r['mean_reach_m']:.2f} | {fails} | {kinds} | {c['up']} / {c['stay']} / {c['down']} |"
                      + (f" {by_cmd or '-'} |" if split else ""))
