@@ -38,6 +38,7 @@ env:
     direction_aware: true
     heading_stiffness: 0.5
     min_lin_vel: 0.2
+    backward_fraction: 0.25
   rewards:
     track_lin_vel_xy:
       weight: 1.0
@@ -189,7 +190,7 @@ ppo:
   seed: 0
   device: cuda:0
   num_steps_per_env: 24
-  max_iterations: 14000
+  max_iterations: 20000
   save_interval: 50
   learning_rate: 0.001
   schedule: adaptive

@@ -33,16 +33,17 @@ env:
                              # 11700, [-0.6, 1.0] to 8243; on a 0.05 m block 11700 walked back at 0.33-0.41 m/s,
                              # the walking policy 0.61-0.71 (experiments/backward_speed.py); from 11700 with sigma
                              # 0.25 below (2026-12-25b) Climb-Back at 0.25 m went 6 -> 65/100 by 12500; the
-                             # kept 13200 (2026-12-25c, the climb mark up) 36
+                             # kept 13200 (2026-12-25c, the climb mark up) 36, 14000 (backward_fraction below) 49
     lin_vel_y: [-0.3, 0.3]
     ang_vel_z: [-1.0, 1.0]
     heading: [-3.141592653589793, 3.141592653589793]
     direction_aware: true    # paper eq. 3; false = "w/o WVR" baseline (sampled yaw rate, plain tracking)
     heading_stiffness: 0.5   # lambda
     min_lin_vel: 0.2
-    backward_fraction: 0.0   # worlds always commanded backwards (untried): 13200 walking straight back on its tiles
-                             # (eval rows --commands backward, 2026-12-25c) passes 10/16 on row 2 (0.17-0.20 m), 3
-                             # and 4 on rows 3-4, 0-2 beyond, the enclosure walls 0/8 from row 3 (0.21 m)
+    backward_fraction: 0.25  # worlds always commanded backwards: from 13200 (2026-12-25d) made 14000, Climb-Back
+                             # at 0.25 m 36 -> 49/100 (seed 1 30 -> 46), at 0.45 m level (631 of 700 trials over
+                             # seven lane lists, 13200 638); 0.0 before, when 13200 walking straight back on its
+                             # tiles (eval rows --commands backward) passed 3 and 4/16 on rows 3-4 (14000 6, 6)
 
   rewards:                   # weights per second (multiplied by the 0.02 s policy step); weight 0 = off
     track_lin_vel_xy: {weight: 1.0, params: {sigma: 0.25}}  # walk.yaml's; 0.5 from 4392 to 11700 (a pull-up at
