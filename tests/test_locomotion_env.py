@@ -329,11 +329,15 @@ def test_backward_fraction_worlds_draw_only_backward_commands_over_the_range():
     from quadwarp.envs.locomotion import LocomotionEnv
 
     n = 4000
-    fake = SimpleNamespace(cfg=SimpleNamespace(commands=CommandsConfig(lin_vel_x=(-0.8, 1.0), backward_fraction=0.25)),
+    fake = SimpleNamespace(cfg=SimpleNamespace(commands=CommandsConfig(lin_vel_x=(-0.8, 1.0), backward_fraction=0.25),
+                                               seed=0),
                            device=torch.device("cpu"), rng=torch.Generator().manual_seed(0),
                            _cmd_draws=torch.zeros(4, n), _back_vx=torch.zeros(n))
+    before = fake.rng.get_state()
     fake._backward = LocomotionEnv._backward_worlds(fake, n)
     assert int(fake._backward.sum()) == 1000
+    assert torch.equal(fake.rng.get_state(), before)  # the env's own stream (randomization, spawns) is not drawn from
+    assert torch.equal(LocomotionEnv._backward_worlds(fake, n), fake._backward)  # the same set from the same seed
     vx = []
     for _ in range(3):
         LocomotionEnv._draw_commands(fake)

@@ -521,9 +521,14 @@ class LocomotionEnv(EnvBase):
         self._apply_commands(mask)
 
     def _backward_worlds(self, n: int) -> torch.Tensor | None:
-        """(N,) bool: the worlds whose forward command ``commands.backward_fraction`` keeps backwards, or None."""
+        """(N,) bool: the worlds whose forward command ``commands.backward_fraction`` keeps backwards, or None. Drawn
+        on a generator of its own (seeded with ``env.seed``): the env's stream, which the domain randomization and
+        the spawns draw from, stays the same whatever the fraction, so an evaluation's lanes (whose commands are set
+        from outside) draw the same robots for a policy trained with it as for one trained without."""
         frac = self.cfg.commands.backward_fraction
-        return random_worlds(n, frac, self.rng) if frac > 0.0 else None
+        if frac <= 0.0:
+            return None
+        return random_worlds(n, frac, torch.Generator(device=self.device).manual_seed(int(self.cfg.seed)))
 
     def _draw_commands(self) -> None:
         """Fresh uniform draws for every world into ``_cmd_draws`` (eager: it uses the env's generator); the
