@@ -33,7 +33,7 @@ env:
                              # 11700, [-0.6, 1.0] to 8243; on a 0.05 m block 11700 walked back at 0.33-0.41 m/s,
                              # the walking policy 0.61-0.71 (experiments/backward_speed.py); from 11700 with sigma
                              # 0.25 below (2026-12-25b) Climb-Back at 0.25 m went 6 -> 65/100 by 12500; the
-                             # kept 13200 (2026-12-25c, the climb mark up) 36, 14000 (backward_fraction below) 49
+                             # kept 13200 (2026-12-25c, the climb mark up) 36, 14000 (backward_fraction below) 48
     lin_vel_y: [-0.3, 0.3]
     ang_vel_z: [-1.0, 1.0]
     heading: [-3.141592653589793, 3.141592653589793]
@@ -41,9 +41,9 @@ env:
     heading_stiffness: 0.5   # lambda
     min_lin_vel: 0.2
     backward_fraction: 0.25  # worlds always commanded backwards: from 13200 (2026-12-25d) made 14000, Climb-Back
-                             # at 0.25 m 36 -> 49/100 (seed 1 30 -> 46), at 0.45 m level (631 of 700 trials over
+                             # at 0.25 m 36 -> 48/100 (seed 1 30 -> 47), at 0.45 m level (626 of 700 trials over
                              # seven lane lists, 13200 638); 0.0 before, when 13200 walking straight back on its
-                             # tiles (eval rows --commands backward) passed 3 and 4/16 on rows 3-4 (14000 6, 6)
+                             # tiles (eval rows --commands backward) passed 0/8 enclosure walls on row 3 (14000 3)
 
   rewards:                   # weights per second (multiplied by the 0.02 s policy step); weight 0 = off
     track_lin_vel_xy: {weight: 1.0, params: {sigma: 0.25}}  # walk.yaml's; 0.5 from 4392 to 11700 (a pull-up at
