@@ -167,7 +167,7 @@ env:
     spawn_jitter_m: 1.0
     demote_by: net
     hard_fraction: 0.25
-    hard_rows: 3
+    hard_rows: 2
   map:
     size:
     - 2.0

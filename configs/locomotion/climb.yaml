@@ -33,7 +33,8 @@ env:
                              # 11700, [-0.6, 1.0] to 8243; on a 0.05 m block 11700 walked back at 0.33-0.41 m/s,
                              # the walking policy 0.61-0.71 (experiments/backward_speed.py); from 11700 with sigma
                              # 0.25 below (2026-12-25b) Climb-Back at 0.25 m went 6 -> 65/100 by 12500; the
-                             # kept 13200 (2026-12-25c, the climb mark up) 36, 14000 (backward_fraction below) 48
+                             # kept 13200 (2026-12-25c, the climb mark up) 36, 14000 (backward_fraction below) 48,
+                             # 14300 (curriculum.hard_rows below) 66
     lin_vel_y: [-0.3, 0.3]
     ang_vel_z: [-1.0, 1.0]
     heading: [-3.141592653589793, 3.141592653589793]
@@ -101,11 +102,12 @@ env:
                              # is exact (experiments/hfield_step_contacts.py, 2026-12-24k); boxes_climb alone
                              # (1403 iterations from 11700, 2026-12-25): at 0.45 m its snapshots pass 179-185/200
                              # on the box (11700 181) and 96-126 on the height-field block (149; seeds 0+1): not kept
-    tile_params:             # wall / box tops 0.85-1 times 0.1 + 0.45 * difficulty: rows 7-9 (the hard_fraction
-                             # worlds') span 0.38-0.55 m, around Table III's 0.45 m. To 2026-12-24 (the kept 8243)
-                             # 0.6-1 times 0.1 + 0.5 * difficulty (top_max_m 0.6, top_min_frac 0.6; last row
-                             # 0.36-0.6 m): a ring's lowest box let a robot pass rows 7-9 at ~0.3 m, so only ~190 of
-                             # 4096 worlds met 0.45 m; the default top_max_m 0.5 to 2026-12-22e
+    tile_params:             # wall / box tops 0.85-1 times 0.1 + 0.45 * difficulty: rows 7-9 span 0.38-0.55 m,
+                             # rows 8-9 (the hard_fraction worlds') 0.43-0.55 m, around Table III's 0.45 m. To
+                             # 2026-12-24 (the kept 8243) 0.6-1 times 0.1 + 0.5 * difficulty (top_max_m 0.6,
+                             # top_min_frac 0.6; last row 0.36-0.6 m): a ring's lowest box let a robot pass rows
+                             # 7-9 at ~0.3 m, so only ~190 of 4096 worlds met 0.45 m; the default top_max_m 0.5 to
+                             # 2026-12-22e
       enclosure: {top_max_m: 0.55, top_min_frac: 0.85}
       boxes_climb: {top_max_m: 0.55, top_min_frac: 0.85}
     rows: 10
@@ -122,10 +124,11 @@ env:
   curriculum:
     enabled: true
     max_init_level: 4
-    hard_fraction: 0.25      # 1024 worlds start every episode on rows 7-9 (0.38-0.55 m), whatever they did: 8243
+    hard_fraction: 0.25      # 1024 worlds start every episode on the last hard_rows rows, whatever they did: 8243
                              # levelled near rows 5-6 and passed 1, 2 and 0 of 16 there (eval rows --commands train
                              # on these tiles, 2026-12-24d); 0 (off) to 8243, untried in training as of 2026-12-24d
-    hard_rows: 3
+    hard_rows: 2             # rows 8-9 (0.43-0.55 m): from 14000 (2026-12-25e) made 14300, at 0.45 m 649 of 700
+                             # (14000 626) and Climb-Back at 0.25 m 66 and 71/100 (48, 47); 3 (rows 7-9) to 14000
     spawn_jitter_m: 1.0
     demote_by: net           # "path" to 2026-12-22f (untried for training): with path, one training episode of
                              # the kept policy (eval rows --commands train, 16 robots a row) sent 5, 2, 5, 5 and 3
