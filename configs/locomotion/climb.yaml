@@ -126,7 +126,8 @@ env:
     max_init_level: 4
     hard_fraction: 0.25      # 1024 worlds start every episode on the last hard_rows rows, whatever they did: 8243
                              # levelled near rows 5-6 and passed 1, 2 and 0 of 16 there (eval rows --commands train
-                             # on these tiles, 2026-12-24d); 0 (off) to 8243, untried in training as of 2026-12-24d
+                             # on these tiles, 2026-12-24d); 0 (off) to 8243. 0.5 from 14300 (2026-12-25f, 1010
+                             # iterations): at 0.45 m (seeds 0+1, plain + box) 14500 342 of 400 (14300 373): not kept
     hard_rows: 2             # rows 8-9 (0.43-0.55 m): from 14000 (2026-12-25e) made 14300, at 0.45 m 649 of 700
                              # (14000 626) and Climb-Back at 0.25 m 66 and 71/100 (48, 47); 3 (rows 7-9) to 14000
     spawn_jitter_m: 1.0
