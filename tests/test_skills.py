@@ -386,7 +386,7 @@ def test_env_spawn_poses_set_commands_and_eval_end_to_end(tmp_path, capsys):
     assert "Diagnosis, not the protocol (`--contacts-allowed`)" in (tmp_path / "diag" / "skills.md").read_text()
     assert not result["block_boxes"]
     S.write_report({**result, "block_boxes": True}, tmp_path / "boxes")  # --block-boxes says so
-    assert "Diagnosis, not the protocol (`--block-boxes`)" in (tmp_path / "boxes" / "skills.md").read_text()
+    assert "Block as a box (`--block-boxes`, the climb mark's test)" in (tmp_path / "boxes" / "skills.md").read_text()
     assert result["resolution_m"] == S.RESOLUTION_M and "`--resolution`" not in (out / "skills.md").read_text()
     S.write_report({**result, "resolution_m": 0.1}, tmp_path / "coarse")  # --resolution says so
     assert "sampled every 0.1 m, not 0.05 m" in (tmp_path / "coarse" / "skills.md").read_text()

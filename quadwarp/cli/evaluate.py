@@ -48,8 +48,9 @@ def register(sub) -> None:
                    help="diagnosis, not the protocol: no contact ends a trial (falls, tilts and the time limit "
                         "still do), to tell a miss of the trunk's clearance from a miss of the skill")
     s.add_argument("--block-boxes", action="store_true",
-                   help="diagnosis, not the protocol: each climb block a box in the physics (vertical faces), not "
-                        "height-field samples (whose face rises across one 5 cm sample)")
+                   help="each climb block a box in the physics (vertical faces, as a real block), not height-field "
+                        "samples (whose face rises across one 5 cm sample, and which MuJoCo Warp collides the legs "
+                        "with too deep: experiments/hfield_step_contacts.py); the climb mark is judged with it")
     s.add_argument("--resolution", type=positive_float, default=None, metavar="M",
                    help="diagnosis, not the protocol: the test scene's height-field sample [m] (default: 0.05; a "
                         "block's face rises across one sample)")

@@ -3,8 +3,9 @@
 Every (skill, parameter) gets one straight lane along +x in one shared scene (lanes side by side along y, far enough
 apart that the 1 m wide map never sees a neighbour's obstacle), and every trial one world of one robot in it:
 
-- ``climb``: a block of height h (0.25-0.50 m) across the lane, in the height field (``block_boxes``, a diagnosis:
-  a box in the physics, whose faces are vertical, not a slope across one height-field sample), walk forward over it;
+- ``climb``: a block of height h (0.25-0.50 m) across the lane, in the height field (``block_boxes``: a box in the
+  physics, whose faces are vertical, as a real block's, not a slope across one height-field sample that MuJoCo Warp
+  collides the legs with too deep; the climb mark is judged on it), walk forward over it;
 - ``climb-back``: the same block: forward until across, then walk backwards for ``BACK_TIME_S``;
 - ``leap``: a pit 1 m deep of width w (0.20-0.50 m) across the lane, forward all the time;
 - ``leap-stop``: the same gap: forward to its edge, stand for ``STOP_TIME_S``, then forward again;
@@ -331,9 +332,10 @@ def evaluate_skills(checkpoint: str | Path, skills: list[str], trials: int = 10,
                     config: str | Path | None = None,
                     on_step: Callable[[Any, ScriptedCommands], None] | None = None) -> dict[str, Any]:
     """Run ``trials`` worlds per (skill, parameter) at once in one env; returns the results as JSON-ready dict.
-    ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it. Diagnoses, not the protocol:
-    ``contacts_fail=False`` (:func:`eval_config`'s: no contact ends a trial), ``block_boxes`` and ``resolution``
-    (:func:`skill_scene`'s: the climb blocks as boxes; the height-field sample, ``RESOLUTION_M`` when None),
+    ``record`` writes the rollout (first 64 worlds) as a recording, the scene beside it. ``block_boxes``
+    (:func:`skill_scene`'s: the climb blocks as boxes, the climb mark's test). Diagnoses, not the protocol:
+    ``contacts_fail=False`` (:func:`eval_config`'s: no contact ends a trial), ``resolution`` (:func:`skill_scene`'s:
+    the height-field sample, ``RESOLUTION_M`` when None),
     ``sample_actions`` (actions drawn from the policy's Gaussian, seeded, as in training, not its mean; its std
     ``action_std`` for every action where given, else the policy's own) and
     ``on_step(env, script)``, which sees each policy step's state after the script's update
@@ -553,8 +555,8 @@ def write_report(result: dict[str, Any], out: str | Path) -> dict[str, Path]:
         lines += [f"Diagnosis, not the protocol (`--resolution`): the test scene's height field is sampled every "
                   f"{result['resolution_m']:g} m, not {RESOLUTION_M:g} m.", ""]
     if result.get("block_boxes", False):
-        lines += ["Diagnosis, not the protocol (`--block-boxes`): each climb block is a box in the physics, its faces "
-                  "vertical (the protocol's height-field block rises across one sample).", ""]
+        lines += ["Block as a box (`--block-boxes`, the climb mark's test): each climb block is a box in the physics, "
+                  "its faces vertical (the default height-field block rises across one sample).", ""]
     if result.get("sample_actions", False):
         std = result.get("action_std")
         noise = "its training-time noise" if std is None else f"its std set to {std:g} (`--action-std`)"
