@@ -43,6 +43,15 @@ def test_shape_points_of_a_box_and_of_a_sphere():
     assert np.allclose(P.shape_points(False, [0.05, 0, 0], [0.29, 0.0, -0.06], [0, 0, 0, 1]), [[0.29, 0.0, -0.06]])
 
 
+def test_shape_radius_is_the_least_centre_to_surface_distance():
+    assert P.shape_radius("box", [0.2, 0.05, 0.06]) == 0.0  # its points lie on its surface
+    assert P.shape_radius("sphere", [0.047, 0.0, 0.0]) == pytest.approx(0.047)
+    assert P.shape_radius("capsule", [0.02, 0.1, 0.0]) == pytest.approx(0.02)
+    assert P.shape_radius("cylinder", [0.05, 0.045, 0.0]) == pytest.approx(0.045)  # the Go2's upright head cylinder
+    assert P.shape_radius("cylinder", [0.03, 0.1, 0.0]) == pytest.approx(0.03)
+    assert P.shape_radius("mesh", [1.0, 1.0, 1.0]) == 0.0
+
+
 def test_hand_worked_depths():
     # a 1 m cube at the origin, one slot empty: points at its centre (0.5 deep), 0.1 inside its top, outside
     pts = torch.tensor([[[0.0, 0.0, 0.0], [0.2, 0.1, 0.4], [0.0, 0.0, 0.6]]])
@@ -187,6 +196,10 @@ def test_trunk_clearance_env_sees_the_belly_near_a_block_edge():
     env, scene = _block_env(over, [-1.0, 0.1], [[-1.0, 0.0, 0.33, 0.0], [0.1, 0.0, 0.47, 0.0]])
     assert env.trunk_clearance.shape == (2, 22)  # the trunk box's 20 points, the head's cylinder and sphere
     c0 = env.trunk_clearance[0]
+    # on the flat floor each point's clearance is its height, the head's from the surface: the cylinder's bottom
+    # (0.045 m under its centre) and the sphere's (0.047 m)
+    pts, _ = P.points_world(env.sim.body_q, env.sim.body_qd, env._trunk_local, env._trunk_body)
+    torch.testing.assert_close(c0, pts[0, :, 2] - torch.tensor([0.0] * 20 + [0.045, 0.047]), atol=1e-5, rtol=0)
     assert float(c0.min()) > 0.2  # standing on the floor: the belly ~0.27 m up
     assert float(env.trunk_clearance[1].min()) < 0.0  # the front of the belly is inside the block
     from quadwarp.envs.rewards import trunk_clearance

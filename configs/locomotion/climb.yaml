@@ -70,7 +70,10 @@ env:
                              # 79; 96 of 98 with --block-boxes), rear feet mostly off the ground; 0 (off) to 9496.
                              # On from 9496 (2026-12-24f): 10400 passes 59-67/100 at 0.45 m (9496 10-18), with
                              # --block-boxes 40-49 (9496 2-5); -20 for 461 iterations from 10700 (2026-12-24h):
-                             # no gain (0.45 m 54, 22, 47, 21, 14/100 along the run), nothing kept
+                             # no gain (0.45 m 54, 22, 47, 21, 14/100 along the run), nothing kept. From
+                             # 2026-12-25g the head's sphere and cylinder count from their surface (their centres
+                             # before, 0.045-0.047 m inside: a ~0.05 m margin): at 0.45 m on the box all 9 of
+                             # 14300's trunk-contact misses (seeds 0, 1) were the head on the block, 8 its sphere
     termination: {weight: 0.0}
 
   domain_rand:               # paper Table I

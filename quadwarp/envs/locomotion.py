@@ -157,7 +157,7 @@ class LocomotionEnv(EnvBase):
         self._feet_body = torch.as_tensor(sim.shape_body[feet], device=dev)
         self._feet_offset = torch.as_tensor(sim.shape_offset[feet], **f32)
         self.feet_pos_w = z(n, 4, 3)
-        self._pen_local, self._pen_body = self._shape_points(sim, sim.penetrable_shapes)
+        self._pen_local, self._pen_body, _ = self._shape_points(sim, sim.penetrable_shapes)
         weighted = [k for k in penetration.TERMS if self.reward_terms[k].weight != 0.0]
         if weighted and not len(self._pen_body):
             raise ValueError(f"env.rewards.{weighted[0]} has a weight but env.sim.penetrable_bodies is empty: the "
@@ -166,9 +166,10 @@ class LocomotionEnv(EnvBase):
         """Depth [m] in the terrain and speed [m/s] of the penetrable bodies' sample points (``sim.penetrable_bodies``;
         none: 0 columns). Shape: (N, P)."""
         trunk = sim.body_shape_indices([sim.spec.base_body]) if self.reward_terms["trunk_clearance"].weight else []
-        self._trunk_local, self._trunk_body = self._shape_points(sim, trunk)
+        self._trunk_local, self._trunk_body, self._trunk_radius = self._shape_points(sim, trunk)
         self.trunk_clearance = z(n, len(self._trunk_body))
-        """Clearance [m] of the trunk's sample points from the terrain (height field or box), with the
+        """Clearance [m] of the trunk's sample points from the terrain (height field or box), less their shapes'
+        ``penetration.shape_radius`` (the head's sphere and cylinder from their surface), with the
         ``trunk_clearance`` reward on (else 0 columns). Shape: (N, P)."""
         self.terminated = torch.zeros(n, dtype=torch.bool, device=dev)
         self.truncated = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -461,19 +462,23 @@ class LocomotionEnv(EnvBase):
         from it."""
         return self.footprint_ground(xy, yaw).amin(1)
 
-    def _shape_points(self, sim: LocomotionSim, shapes) -> tuple[torch.Tensor, torch.Tensor]:
-        """Sample points (P, 3) of robot ``shapes`` (per-world indices) in their bodies' frames, and those bodies."""
+    def _shape_points(self, sim: LocomotionSim, shapes) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Sample points (P, 3) of robot ``shapes`` (per-world indices) in their bodies' frames, those bodies (P,) and
+        the least distance from each point to its shape's surface (P,) [m] (``penetration.shape_radius``)."""
         import newton
 
-        m, pts, bodies = sim.model, [], []
+        m, pts, bodies, radii = sim.model, [], [], []
         types, scale, xf = m.shape_type.numpy(), m.shape_scale.numpy(), m.shape_transform.numpy()
         for i in shapes:  # world 0's robot shapes are the model's first
-            p = penetration.shape_points(int(types[i]) == int(newton.GeoType.BOX), scale[i], xf[i, :3], xf[i, 3:7])
+            kind = newton.GeoType(int(types[i])).name.lower()
+            p = penetration.shape_points(kind == "box", scale[i], xf[i, :3], xf[i, 3:7])
             pts.append(p)
             bodies += [int(sim.shape_body[i])] * len(p)
+            radii += [penetration.shape_radius(kind, scale[i])] * len(p)
         dev = self.device
         local = torch.as_tensor(np.concatenate(pts) if pts else np.zeros((0, 3), np.float32), device=dev)
-        return local, torch.as_tensor(bodies, dtype=torch.long, device=dev)
+        return (local, torch.as_tensor(bodies, dtype=torch.long, device=dev),
+                torch.as_tensor(radii, dtype=torch.float32, device=dev))
 
     def _refresh_penetration(self) -> None:
         """``penetration`` and ``penetration_speed`` from the bodies' poses, the height field and the placed boxes."""
@@ -483,10 +488,11 @@ class LocomotionEnv(EnvBase):
         self.penetration_speed.copy_(speed)
 
     def _refresh_trunk_clearance(self) -> None:
-        """``trunk_clearance`` from the trunk's pose, the height field and the placed boxes."""
+        """``trunk_clearance`` from the trunk's pose, the height field and the placed boxes (from shape surfaces)."""
         pts, _ = penetration.points_world(self.sim.body_q, self.sim.body_qd, self._trunk_local, self._trunk_body)
         boxes = penetration.box_distance(pts, *self.sim.placed_boxes())
         self.trunk_clearance.copy_(penetration.clearance(pts, self.ground_height(pts[..., 0], pts[..., 1]), boxes))
+        self.trunk_clearance.sub_(self._trunk_radius)
 
     def _refresh_state(self) -> None:
         """Base-frame velocities, gravity, heading, heights and contacts from the sim's views."""

@@ -5,7 +5,8 @@ Points are fixed in their body's frame (``shape_points``): for a box shape a 5 x
 (corners, edge midpoints and the points between), for any other shape its centre. A point's depth is the larger of
 how far it lies below the height field (``ground - z``) and how far inside the nearest face of a box it lies (boxes of
 any pose; 0 outside). The trunk's clearance (``trunk_clearance`` reward) reads the same points on a colliding trunk:
-the height above the height field or the distance to the nearest box, whichever is less. All functions are pure;
+the height above the height field or the distance to the nearest box, whichever is less, less the shape's
+``shape_radius`` (the head's sphere and cylinder count from their surface, not their centre). All functions are pure;
 ``tests/test_penetration.py`` holds their NumPy references.
 """
 
@@ -33,6 +34,19 @@ def shape_points(is_box: bool, half_extents, position, quat_xyzw) -> np.ndarray:
     gx, gy, gz = np.meshgrid(*BOX_GRID, indexing="ij")
     local = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], 1) * np.asarray(half_extents, np.float64)[:3]
     return (local @ quat_to_matrix(quat_xyzw).T + pos).astype(np.float32)
+
+
+ROUND = {"sphere": (0,), "capsule": (0,), "cylinder": (0, 1)}
+"""The shapes whose one sample point is their centre, and the size components (radius, half height) whose least
+is the distance from that centre to their nearest surface point."""
+
+
+def shape_radius(kind: str, size) -> float:
+    """How far a shape's surface lies at least from its sample points (``shape_points``) [m]: 0 for a box (its points
+    lie on its surface) and any shape not in ``ROUND``; a sphere's or capsule's radius; a cylinder's radius or half
+    height, whichever is less (the Go2's head: a sphere of 0.047 m and an upright cylinder of 0.05 m by 0.045 m)."""
+    comps = ROUND.get(kind)
+    return 0.0 if comps is None else float(min(float(size[i]) for i in comps))
 
 
 def points_world(body_q: torch.Tensor, body_qd: torch.Tensor, local: torch.Tensor, body: torch.Tensor):

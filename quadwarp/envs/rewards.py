@@ -120,7 +120,8 @@ def trunk_clearance(env, margin: float = 0.1) -> torch.Tensor:
     """Sum over the trunk's sample points of how much closer than ``margin`` [m] each comes to the terrain (height
     field or box; 0 beyond ``margin``, at most ``margin`` per point) [m]: a penalty (negative weight) that grows as the
     belly nears an edge, before the contact that ends the episode (climbing's misses at 0.45 m: the trunk on the
-    block's edge as the rear legs leave the ground). ``env.trunk_clearance`` (N, P): the points' clearance."""
+    block's edge as the rear legs leave the ground; at 0.45 m on a box, the head's sphere on the block).
+    ``env.trunk_clearance`` (N, P): the points' clearance, the head's sphere and cylinder from their surface."""
     return torch.sum((margin - env.trunk_clearance).clamp(0.0, margin), dim=1)
 
 
