@@ -112,9 +112,8 @@ def main(argv: list[str] | None = None) -> dict:
         per_bin = max(1, round(args.bin / dt))
         bins = int(np.ceil(BACK_TIME_S / (per_bin * dt) - 1e-9))
         back, vx, done, walked = (np.stack(rows[k]) for k in ("back", "vx", "done", "back_m"))
-        sc = scripts[0]
-        back_m = (sc.cross_x - sc.min_back_x).cpu().numpy()
-        crossed, success = sc.crossed.cpu().numpy(), sc.success.cpu().numpy()
+        back_m = walked[-1]  # each world's walked-back distance at the end
+        crossed, success = scripts[0].crossed.cpu().numpy(), scripts[0].success.cpu().numpy()
         counted = ~np.vstack([np.zeros_like(done[:1]), done[:-1]])  # live into the step: a trial ends at it at most
         by_param = []
         for k, r in enumerate(res["skills"]["climb-back"]["results"]):
